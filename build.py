@@ -1,0 +1,33 @@
+"""Build the RoboFish FMUs: `python build.py [--out DIR] [--force]`.
+
+Builds FishCurrent, FishBody, FishPropulsion and FishController from `fmu_src/` with
+pythonfmu, patches their modelDescription.xml (InitialUnknowns, units), validates
+each with fmpy and prints one line per FMU. FMUs whose sources did not change are kept.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from orchestrator.building import DEFAULT_BUILD_DIR, build_all
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: build/)")
+    parser.add_argument("--force", action="store_true", help="rebuild even when the sources did not change")
+    args = parser.parse_args(argv)
+    try:
+        built = build_all(args.out, force=args.force)
+    except (OSError, RuntimeError, ValueError) as error:
+        print(f"build.py: error: {error}", file=sys.stderr)
+        return 1
+    for fmu in built:
+        state = "built" if fmu.rebuilt else "up to date"
+        print(f"{fmu.name:16s} {fmu.variables:3d} variables {fmu.size / 1024:7.1f} KiB  {state:10s} {fmu.path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

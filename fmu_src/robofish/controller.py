@@ -1,0 +1,131 @@
+"""Guidance and control laws for the paper's closed-loop runs (section IV).
+
+Modes (integer `mode`):
+- 0 open loop: tail frequency, undulation angle and bias pass through from the inputs.
+- 1 turn: from `maneuver_start_time` on, a constant bias `turn_bias` (turning circle).
+- 2 zig-zag: from `maneuver_start_time` on, bias +zigzag_bias until the yaw change
+  reaches +zigzag_threshold, then -zigzag_bias until -zigzag_threshold, and so on
+  (paper section IV.D; IMO MSC.137(76) zig-zag test, the bias playing the rudder).
+- 3 heading hold: PID on the yaw error, output as bias, limited to +-bias_limit.
+- 4 track: 6-DOF PID on the error of eta against eta_ref with integral action and a
+  restoring-force feed-forward from the estimated weight, buoyancy and CB height,
+  output as generalized body forces (Fossen 2011 section 12.2.5, eq. 12.150:
+  tau = g_hat(eta) + J^T(eta) [Kp e + Ki int e] - Kd nu, e = eta_ref - eta). The
+  gains place a triple pole at -omega_b per DOF for the estimated inertia m_i of
+  M_RB + M_A: Kp = 3 m_i omega_b^2, Kd = 3 m_i omega_b, Ki = m_i omega_b^3.
+  The paper's trajectory test runs "without knowledge of the current but with an
+  estimation of the restoring parameters": the current is left to the integrator.
+Angles in rad, yaw error wrapped to [-pi, pi); yaw is unwrapped internally.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .body import BodyModel
+from .kinematics import euler_rate_matrix, rotation_matrix, wrap_angle
+from .parameters import spec
+from .restoring import restoring_force
+
+MODES = {0: "open loop", 1: "turn", 2: "zig-zag", 3: "heading hold", 4: "track"}
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Settings of the control laws (see the module docstring)."""
+    maneuver_start_time: float = spec(5.0, "s", "time at which a turn or zig-zag starts", lo=0.0, lo_open=False)
+    turn_bias: float = spec(math.radians(20.0), "rad", "bias of the turning circle (positive turns to starboard)",
+                            lo=-math.pi / 2, hi=math.pi / 2)
+    zigzag_bias: float = spec(math.radians(20.0), "rad", "bias magnitude of the zig-zag", lo=0.0,
+                              hi=math.pi / 2)
+    zigzag_threshold: float = spec(math.radians(20.0), "rad", "yaw change that reverses the zig-zag bias",
+                                   lo=0.0, hi=math.pi)
+    heading_kp: float = spec(1.0, "1", "heading hold: bias per rad of yaw error", lo=0.0, lo_open=False)
+    heading_ki: float = spec(0.05, "1/s", "heading hold: bias per rad s of integrated yaw error",
+                             lo=0.0, lo_open=False)
+    heading_kd: float = spec(0.5, "s", "heading hold: bias per rad/s of yaw rate", lo=0.0, lo_open=False)
+    bias_limit: float = spec(math.radians(30.0), "rad", "largest bias the heading hold commands", lo=0.0,
+                             hi=math.pi / 2)
+    track_bandwidth: float = spec(0.8, "rad/s", "track: closed-loop pole omega_b of every DOF", lo=0.0)
+    track_integral_limit: float = spec(5.0, "N", "track: largest integral force (N) or moment (N m) per DOF",
+                                       lo=0.0)
+
+
+@dataclass
+class ControlOutput:
+    """What the controller commands at one sample."""
+    frequency: float            # tail-beat frequency [Hz]
+    undulation_angle: float     # [rad]
+    bias: float                 # [rad]
+    tau: np.ndarray             # generalized body force [N, N m]
+    error: np.ndarray           # eta_ref - eta [m, rad]
+
+
+class Controller:
+    """Sampled controller; `update` is called once per controller step."""
+
+    def __init__(self, mode: int, settings: ControllerSettings, model: BodyModel) -> None:
+        if mode not in MODES:
+            raise ValueError(f"parameter mode must be one of {sorted(MODES)} "
+                             f"({', '.join(f'{k} {v}' for k, v in MODES.items())}), got {mode}")
+        self.mode = mode
+        self.settings = settings
+        self.model = model
+        w = settings.track_bandwidth
+        self.kp = 3.0 * model.m_total * w * w
+        self.kd = 3.0 * model.m_total * w
+        self.ki = model.m_total * w ** 3
+        self.integral = np.zeros(6)
+        self.heading_integral = 0.0
+        self.yaw: float | None = None       # unwrapped yaw [rad]
+        self.yaw_start = 0.0
+        self.zigzag_sign = 1.0
+        self.started = False
+
+    def _unwrap(self, psi: float) -> float:
+        self.yaw = psi if self.yaw is None else self.yaw + wrap_angle(psi - self.yaw)
+        return self.yaw
+
+    def update(self, t: float, dt: float, eta: np.ndarray, nu: np.ndarray, frequency: float,
+               undulation_angle: float, bias: float, eta_ref: np.ndarray) -> ControlOutput:
+        """Commands at time t [s] for a sample period dt [s]."""
+        s = self.settings
+        yaw = self._unwrap(eta[5])
+        error = eta_ref - eta
+        error[3:] = [wrap_angle(e) for e in error[3:]]
+        tau = np.zeros(6)
+        active = t >= s.maneuver_start_time - 1e-9
+        if active and not self.started:
+            self.started, self.yaw_start = True, yaw
+        if self.mode == 1 and active:
+            bias = s.turn_bias
+        elif self.mode == 2 and active:
+            change = yaw - self.yaw_start
+            if self.zigzag_sign > 0 and change >= s.zigzag_threshold:
+                self.zigzag_sign = -1.0
+            elif self.zigzag_sign < 0 and change <= -s.zigzag_threshold:
+                self.zigzag_sign = 1.0
+            bias = self.zigzag_sign * s.zigzag_bias
+        elif self.mode == 3:
+            self.heading_integral += error[5] * dt
+            command = s.heading_kp * error[5] + s.heading_ki * self.heading_integral - s.heading_kd * nu[5]
+            bias = min(s.bias_limit, max(-s.bias_limit, command))
+            if abs(command) > s.bias_limit:      # anti-windup: stop integrating in saturation
+                self.heading_integral -= error[5] * dt
+        elif self.mode == 4:
+            tau = self._track(eta, nu, error, dt)
+        return ControlOutput(frequency, undulation_angle, bias, tau, error)
+
+    def _track(self, eta: np.ndarray, nu: np.ndarray, error: np.ndarray, dt: float) -> np.ndarray:
+        """6-DOF PID with restoring feed-forward (module docstring)."""
+        phi, theta, psi = eta[3:]
+        j_t = np.zeros((6, 6))
+        j_t[:3, :3] = rotation_matrix(phi, theta, psi).T
+        j_t[3:, 3:] = euler_rate_matrix(phi, theta).T
+        limit = self.settings.track_integral_limit
+        self.integral = np.clip(self.integral + self.ki * error * dt, -limit, limit)
+        g_hat = restoring_force(rotation_matrix(phi, theta, psi), self.model.weight, self.model.buoyancy,
+                                self.model.fish.cb_height)
+        return g_hat + j_t @ (self.kp * error + self.integral) - self.kd * nu

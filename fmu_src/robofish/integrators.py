@@ -1,0 +1,39 @@
+"""Fixed-step integration used inside the FMUs (the physics modules never integrate).
+
+Classical fourth-order Runge-Kutta (Hairer, Norsett & Wanner, Solving ODEs I, II.1),
+with a communication step split into equal sub-steps no longer than `max_substep`.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+Derivative = Callable[[float, np.ndarray], np.ndarray]
+
+
+def rk4_step(f: Derivative, t: float, x: np.ndarray, h: float) -> np.ndarray:
+    """One RK4 step of length h [s] from state x at time t."""
+    k1 = f(t, x)
+    k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
+    k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def substeps(h: float, max_substep: float) -> int:
+    """Number of equal sub-steps of at most `max_substep` in a step h (at least 1)."""
+    return max(1, math.ceil(h / max_substep - 1e-9))
+
+
+def integrate(f: Derivative, t: float, x: np.ndarray, h: float, max_substep: float,
+              after_step: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+    """x(t + h) by RK4 sub-steps; `after_step` (e.g. a projection) runs after each."""
+    n = substeps(h, max_substep)
+    dt = h / n
+    for k in range(n):
+        x = rk4_step(f, t + k * dt, x, dt)
+        if after_step is not None:
+            x = after_step(x)
+    return x

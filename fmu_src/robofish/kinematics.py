@@ -1,0 +1,108 @@
+"""Kinematics: rotation matrices, Euler-angle rates and unit quaternions.
+
+Sources: Fossen (2011) Handbook of Marine Craft Hydrodynamics and Motion Control,
+ch. 2 (eqs 2.18, 2.28-2.29 for Rzyx/Tzyx, 2.64-2.66 for quaternions); the paper's
+eqs 4-8. Euler angles zyx (roll phi, pitch theta, yaw psi) in rad. Quaternions are
+q = [eta, eps1, eps2, eps3], scalar first, as in Fossen.
+
+The body state integrates the quaternion, so the Euler singularity at theta = +-90 deg
+never enters the dynamics; Euler angles are outputs only. `euler_rate_matrix` (T)
+refuses the singular attitude with a clear error.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """Cross-product matrix S(a), S(a) b = a x b (Fossen eq. 2.10)."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (plain arithmetic: np.cross costs ~20 us a call)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R_b^n(Theta) = Rz(psi) Ry(theta) Rx(phi), body to NED (Fossen eq. 2.18, paper eq. 6)."""
+    cph, sph = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cps, sps = math.cos(psi), math.sin(psi)
+    return np.array([
+        [cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth],
+        [sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph],
+        [-sth, cth * sph, cth * cph],
+    ])
+
+
+def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
+    """T(Theta): Euler-angle rates from body rates (Fossen eq. 2.28, paper eq. 7).
+
+    Raises ValueError within 1e-6 rad of theta = +-90 deg, where T is singular.
+    """
+    cth = math.cos(theta)
+    if abs(cth) < 1e-6:
+        raise ValueError(f"pitch theta = {math.degrees(theta):.4f} deg is at the Euler singularity "
+                         "(+-90 deg); use the quaternion attitude")
+    sph, cph, tth = math.sin(phi), math.cos(phi), math.tan(theta)
+    return np.array([[1.0, sph * tth, cph * tth], [0.0, cph, -sph], [0.0, sph / cth, cph / cth]])
+
+
+def jacobian(eta: np.ndarray) -> np.ndarray:
+    """J(eta) = blkdiag(R, T), eta_dot = J(eta) nu (paper eq. 8)."""
+    j = np.zeros((6, 6))
+    j[:3, :3] = rotation_matrix(eta[3], eta[4], eta[5])
+    j[3:, 3:] = euler_rate_matrix(eta[3], eta[4])
+    return j
+
+
+def quaternion_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Unit quaternion of the zyx Euler angles (Fossen eq. 2.71 inverse, euler2q)."""
+    c = [math.cos(0.5 * a) for a in (phi, theta, psi)]
+    s = [math.sin(0.5 * a) for a in (phi, theta, psi)]
+    return np.array([
+        c[0] * c[1] * c[2] + s[0] * s[1] * s[2],
+        s[0] * c[1] * c[2] - c[0] * s[1] * s[2],
+        c[0] * s[1] * c[2] + s[0] * c[1] * s[2],
+        c[0] * c[1] * s[2] - s[0] * s[1] * c[2],
+    ])
+
+
+def quaternion_rotation(q: np.ndarray) -> np.ndarray:
+    """R_b^n(q) for a unit quaternion (Fossen eq. 2.72, Rquat)."""
+    e0, e1, e2, e3 = q
+    return np.array([
+        [1 - 2 * (e2 * e2 + e3 * e3), 2 * (e1 * e2 - e3 * e0), 2 * (e1 * e3 + e2 * e0)],
+        [2 * (e1 * e2 + e3 * e0), 1 - 2 * (e1 * e1 + e3 * e3), 2 * (e2 * e3 - e1 * e0)],
+        [2 * (e1 * e3 - e2 * e0), 2 * (e2 * e3 + e1 * e0), 1 - 2 * (e1 * e1 + e2 * e2)],
+    ])
+
+
+def quaternion_rate(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """q_dot = T_q(q) omega for body rates omega = [p, q, r] (Fossen eq. 2.86)."""
+    e0, e1, e2, e3 = q
+    p, qq, r = omega
+    return 0.5 * np.array([
+        -e1 * p - e2 * qq - e3 * r,
+        e0 * p - e3 * qq + e2 * r,
+        e3 * p + e0 * qq - e1 * r,
+        -e2 * p + e1 * qq + e0 * r,
+    ])
+
+
+def euler_from_rotation(rot: np.ndarray) -> tuple[float, float, float]:
+    """(phi, theta, psi) [rad] of a rotation matrix, psi in (-pi, pi] (Fossen R2euler)."""
+    phi = math.atan2(rot[2, 1], rot[2, 2])
+    theta = -math.asin(max(-1.0, min(1.0, rot[2, 0])))
+    psi = math.atan2(rot[1, 0], rot[0, 0])
+    return phi, theta, psi
+
+
+def wrap_angle(angle: float) -> float:
+    """Angle mapped to [-pi, pi) [rad]."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -1,0 +1,44 @@
+"""Rigid-body mass, inertia and Coriolis of a prolate-ellipsoid fish, CG at the origin.
+
+Sources: paper eqs 13-18, 22 and 24; Fossen (2011) eqs 3.44 (M_RB) and 3.57 (C_RB in
+the linear-velocity-independent form). Inertia of a solid ellipsoid with semi-axes
+a > b = c: Ix = 2/5 m b^2, Iy = Iz = 1/5 m (a^2 + b^2).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .kinematics import cross, skew
+
+
+def ellipsoid_volume(a: float, b: float) -> float:
+    """Volume 4/3 pi a b^2 of a prolate ellipsoid [m3]."""
+    return 4.0 / 3.0 * math.pi * a * b * b
+
+
+def ellipsoid_inertia(mass: float, a: float, b: float) -> np.ndarray:
+    """[Ix, Iy, Iz] of a solid prolate ellipsoid about its centre [kg m2]."""
+    ix = 0.4 * mass * b * b
+    iyz = 0.2 * mass * (a * a + b * b)
+    return np.array([ix, iyz, iyz])
+
+
+def rigid_body_mass(mass: float, inertia: np.ndarray) -> np.ndarray:
+    """Diagonal of M_RB = diag(m, m, m, Ix, Iy, Iz) (paper eq. 22)."""
+    return np.array([mass, mass, mass, *inertia])
+
+
+def rigid_body_coriolis_matrix(mass: float, inertia: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """C_RB(nu) = [[m S(nu2), 0], [0, -S(I nu2)]] (Fossen eq. 3.57, CG at the origin)."""
+    c = np.zeros((6, 6))
+    c[:3, :3] = mass * skew(nu[3:])
+    c[3:, 3:] = -skew(inertia * nu[3:])
+    return c
+
+
+def rigid_body_coriolis(mass: float, inertia: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """C_RB(nu) nu = [m w x v, w x (I w)] [N, N m]; same product as the matrix above."""
+    v, w = nu[:3], nu[3:]
+    return np.concatenate((mass * cross(w, v), cross(w, inertia * w)))

@@ -1,0 +1,107 @@
+"""Tail kinematics of the N-link tail and the travelling-wave gait that commands it.
+
+Geometry (MODEL.md, paper Figs. 5-6): joint 0 sits at the hull's rear tip x0 = -a on
+the centre line; link j of length l_j ends at p_j = p_{j-1} - l_j [cos Th_j, sin Th_j],
+Th_j = theta_1 + ... + theta_j (theta_j the relative joint angles, positive about the
+body z axis, i.e. tail tip toward port). The caudal fin is rigid on the last link, its
+trailing edge at p_N - c [cos Th_N, sin Th_N]; its tangent toward the head is
+t = [cos Th_N, sin Th_N]. All in the body's horizontal plane, body coordinates [m].
+
+Gait: the joint commands are theta_j = bias_j + s A_j sin(phase + phi_j). A_j and
+phi_j are the first harmonic of the relative link angles of a carangiform travelling
+wave y(z, t) = a(z) sin(omega t - 2 pi z / lambda), z in body lengths from the snout,
+a(z) = c0 + c1 z + c2 z^2 (Videler & Hess 1984, mackerel; Borazjani & Sotiropoulos
+2008), each link laid along the wave's chord. The scale s is chosen so that the
+undulation angle, the angle at joint 0 between the centre line and the trailing edge
+at its largest excursion (the paper's definition, section III), equals the command.
+The bias turns the whole tail about joint 0: a positive bias puts the tail tip to
+starboard and turns the fish to starboard (yaw increasing), like a ship's rudder.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .parameters import Fish, Gait
+
+PHASE_SAMPLES = 256  # phases per cycle when the tip's largest excursion is searched
+
+
+def tail_points(theta: np.ndarray, links: np.ndarray, fin_chord: float, x0: float) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of joint 0, the N link ends and the fin's trailing edge [m]; theta may be
+    (N,) or (N, K) for K configurations at once."""
+    th_abs = np.cumsum(theta, axis=0)
+    seg = np.concatenate((links, [fin_chord])).reshape((-1,) + (1,) * (theta.ndim - 1))
+    th_seg = np.concatenate((th_abs, th_abs[-1:]), axis=0)
+    dx = -seg * np.cos(th_seg)
+    dy = -seg * np.sin(th_seg)
+    zero = np.zeros((1,) + theta.shape[1:])
+    x = x0 + np.concatenate((zero, np.cumsum(dx, axis=0)), axis=0)
+    y = np.concatenate((zero, np.cumsum(dy, axis=0)), axis=0)
+    return x, y
+
+
+def tip_velocity(theta: np.ndarray, rate: np.ndarray, links: np.ndarray, fin_chord: float) -> tuple[float, float]:
+    """Velocity of the fin's trailing edge relative to the body [m/s], from joint rates."""
+    th_abs = np.cumsum(theta)
+    th_dot = np.cumsum(rate)
+    seg = np.concatenate((links, [fin_chord]))
+    th_seg = np.append(th_abs, th_abs[-1])
+    th_dot_seg = np.append(th_dot, th_dot[-1])
+    return float(np.sum(seg * th_dot_seg * np.sin(th_seg))), float(-np.sum(seg * th_dot_seg * np.cos(th_seg)))
+
+
+def undulation_angle_of(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Angle at joint 0 between the centre line and the trailing edge [rad] (per column)."""
+    return np.arctan2(np.abs(y[-1] - y[0]), x[0] - x[-1])
+
+
+@dataclass(frozen=True)
+class GaitShape:
+    """Unit joint amplitudes and phases of the travelling wave, and the table that maps
+    the amplitude scale s to the undulation angle it gives (increasing)."""
+    amplitudes: np.ndarray      # A_j, largest = 1 [rad per unit scale]
+    phases: np.ndarray          # phi_j [rad]
+    table_scale: np.ndarray     # s [rad]
+    table_angle: np.ndarray     # undulation angle at s [rad]
+
+    @property
+    def max_undulation_angle(self) -> float:
+        """Largest undulation angle the joints can make within their angle limit [rad]."""
+        return float(self.table_angle[-1])
+
+    def scale_for(self, undulation_angle: float) -> float:
+        """Amplitude scale s that gives `undulation_angle` [rad] (saturates at the maximum)."""
+        return float(np.interp(undulation_angle, self.table_angle, self.table_scale))
+
+    def commands(self, phase: float, undulation_angle: float, bias: float) -> np.ndarray:
+        """Joint commands theta_j [rad] at gait phase `phase` [rad]."""
+        cmd = self.scale_for(undulation_angle) * self.amplitudes * np.sin(phase + self.phases)
+        cmd[0] -= bias
+        return cmd
+
+
+def gait_shape(fish: Fish, gait: Gait, max_joint_angle: float) -> GaitShape:
+    """The gait of `fish`: joint amplitudes and phases from the body wave, and the
+    scale-to-undulation-angle table up to `max_joint_angle` [rad] per joint."""
+    links = np.asarray(fish.link_lengths)
+    length = fish.total_length
+    stations = (2.0 * fish.semi_length + np.concatenate(([0.0], np.cumsum(links)))) / length
+    k = 2.0 * math.pi / gait.wavelength_ratio
+    envelope = gait.envelope_c0 + gait.envelope_c1 * stations + gait.envelope_c2 * stations ** 2
+    y = envelope * length * np.exp(-1j * k * stations)          # complex lateral amplitude
+    th_abs = -np.diff(y) / links                                   # small-angle chord angles
+    th_rel = np.diff(np.concatenate(([0.0], th_abs)))
+    amplitudes = np.abs(th_rel) / np.abs(th_rel).max()
+    phases = np.angle(th_rel)
+
+    phase_grid = np.linspace(0.0, 2.0 * math.pi, PHASE_SAMPLES, endpoint=False)
+    wave = amplitudes[:, None] * np.sin(phase_grid[None, :] + phases[:, None])
+    scales = np.linspace(0.0, max_joint_angle, 241)
+    angles = np.array([undulation_angle_of(*tail_points(s * wave, links, fish.fin_chord, -fish.semi_length)).max()
+                       for s in scales])
+    rising = np.concatenate(([True], np.diff(angles) > 0.0))
+    last = int(np.argmin(rising)) if not rising.all() else len(scales)
+    return GaitShape(amplitudes, phases, scales[:last], angles[:last])

@@ -1,0 +1,134 @@
+"""Building the FMUs from `fmu_src/` with pythonfmu, then making them valid FMI 2.0.
+
+pythonfmu 0.7.0 leaves `<ModelStructure><InitialUnknowns>` out, which fmpy's validation
+(rightly) reports, and it has no unit attribute. `patch_model_description` adds the
+InitialUnknowns (every output, depending on everything) and turns the "[unit]" that
+ends each variable description into an FMI `unit` with its `<UnitDefinitions>` entry.
+An FMU whose sources have not changed since its last build is left as it is.
+"""
+from __future__ import annotations
+
+import hashlib
+import re
+import shutil
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree
+
+REPO = Path(__file__).resolve().parents[1]
+FMU_SRC = REPO / "fmu_src"
+DEFAULT_BUILD_DIR = REPO / "build"
+SCRIPTS = {"FishCurrent": "fish_current.py", "FishBody": "fish_body.py",
+           "FishPropulsion": "fish_propulsion.py", "FishController": "fish_controller.py"}
+PROJECT_FILES = ("robofish", "robofish_fmi.py")
+HASH_NAME = "resources/source_sha256.txt"
+UNIT = re.compile(r"\[([^\[\]]+)\]\s*$")
+
+
+@dataclass(frozen=True)
+class BuiltFmu:
+    """One FMU that `build_all` made or found up to date."""
+    name: str
+    path: Path
+    variables: int
+    size: int
+    rebuilt: bool
+
+
+def source_hash() -> str:
+    """sha256 of every file the FMUs are built from (scripts and project files)."""
+    digest = hashlib.sha256()
+    files = [FMU_SRC / s for s in SCRIPTS.values()] + [FMU_SRC / "robofish_fmi.py"]
+    files += sorted((FMU_SRC / "robofish").rglob("*.py"))
+    for path in files:
+        digest.update(path.relative_to(FMU_SRC).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def patch_model_description(xml: bytes) -> bytes:
+    """Add InitialUnknowns and units to a pythonfmu modelDescription.xml."""
+    root = ElementTree.fromstring(xml)
+    variables = root.find("ModelVariables")
+    units: list[str] = []
+    for var in variables:
+        match = UNIT.search(var.get("description", ""))
+        real = var.find("Real")
+        if match and real is not None:
+            unit = match.group(1).strip()
+            real.set("unit", unit)
+            if unit not in units:
+                units.append(unit)
+    if units and root.find("UnitDefinitions") is None:
+        definitions = ElementTree.Element("UnitDefinitions")
+        for unit in units:
+            ElementTree.SubElement(definitions, "Unit", name=unit)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
+    structure = root.find("ModelStructure")
+    outputs = structure.find("Outputs")
+    if outputs is not None and structure.find("InitialUnknowns") is None:
+        initial = ElementTree.SubElement(structure, "InitialUnknowns")
+        for unknown in outputs:
+            ElementTree.SubElement(initial, "Unknown", index=unknown.get("index"))
+    ElementTree.indent(root)
+    return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _rewrite(fmu: Path, digest: str) -> None:
+    """Patch the model description of `fmu` in place and stamp the source hash."""
+    with zipfile.ZipFile(fmu) as zin:
+        members = {info.filename: zin.read(info) for info in zin.infolist()}
+    members["modelDescription.xml"] = patch_model_description(members["modelDescription.xml"])
+    members[HASH_NAME] = digest.encode()
+    tmp = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for name, data in members.items():
+            zout.writestr(name, data)
+    tmp.replace(fmu)
+
+
+def _stamp(fmu: Path) -> str | None:
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            return z.read(HASH_NAME).decode()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+
+
+def validation_problems(fmu: Path) -> list[str]:
+    """fmpy's validation messages for `fmu` (empty when valid)."""
+    from fmpy.validation import validate_fmu
+    return list(validate_fmu(str(fmu)))
+
+
+def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> list[BuiltFmu]:
+    """Build (or keep, when up to date) every FMU into `out_dir`; raise if one is invalid."""
+    from fmpy import read_model_description
+    from pythonfmu.builder import FmuBuilder
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    digest = source_hash()
+    built = []
+    for name, script in SCRIPTS.items():
+        target = out_dir / f"{name}.fmu"
+        rebuilt = force or _stamp(target) != digest
+        if rebuilt:
+            with tempfile.TemporaryDirectory(prefix="robofish_build_") as tmp:
+                made = FmuBuilder.build_FMU(FMU_SRC / script, dest=tmp,
+                                            project_files=[FMU_SRC / p for p in PROJECT_FILES])
+                _rewrite(Path(made), digest)
+                shutil.move(str(made), target)
+        problems = validation_problems(target)
+        if problems:
+            raise RuntimeError(f"{target}: FMI validation failed: {'; '.join(problems)}")
+        variables = len(read_model_description(str(target)).modelVariables)
+        built.append(BuiltFmu(name, target, variables, target.stat().st_size, rebuilt))
+    return built
+
+
+def ensure_built(out_dir: Path = DEFAULT_BUILD_DIR) -> None:
+    """Build the FMUs when any is missing or out of date (quietly)."""
+    build_all(out_dir)
