@@ -1,0 +1,169 @@
+"""The `orchestrator` command: run scenarios on the fish's FMUs and list them.
+
+    orchestrator run SCENARIO.csv [--out DIR] [--stop-time T] [--set inst.var=VALUE]...
+                     [--step inst=DT]... [--coupling gauss-seidel|jacobi] [--fmu-dir DIR]
+                     [--no-plots] [--quiet] [--debug]
+    orchestrator list
+
+User errors end in one line on stderr and exit 2; a run that fails exits 1 after
+writing what it computed. --debug shows the traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
+from .errors import UserError
+from .master import RunOptions, simulate
+from .metrics import compute
+from .rundir import prepare, versions, write_results, write_summary
+from .scenario import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
+from .system import fish_system
+
+SCENARIO_DIR = REPO / "scenarios"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors as one line and exit code 2."""
+
+    def error(self, message: str) -> None:
+        raise UserError(f"{self.prog}: {message}")
+
+
+def _step_option(text: str) -> tuple[str, float]:
+    if "=" not in text:
+        raise UserError(f"--step '{text}' is not INSTANCE=SECONDS (e.g. --step propulsion=0.005)")
+    name, value = text.split("=", 1)
+    return name.strip(), parse_number(value.strip(), "--step", name.strip())
+
+
+def _progress_bar(quiet: bool, stop_time: float):
+    """A tqdm progress callback on a terminal (shown after 2 s), else None."""
+    if quiet or not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+    bar = tqdm(total=100, unit="%", delay=2.0, desc="simulating", leave=False)
+
+    def update(k: int, n: int) -> None:
+        bar.n = int(100 * k / n)
+        bar.refresh()
+    return update, bar
+
+
+def command_run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    path = find_scenario(args.scenario, SCENARIO_DIR)
+    scenario = load_scenario(path)
+    options = RunOptions(stop_time=args.stop_time, coupling=args.coupling,
+                         steps=dict(_step_option(s) for s in args.step),
+                         parameters=dict(parse_assignment(s, "--set") for s in args.set))
+    out_dir = prepare(args.out or Path("runs") / scenario.name)
+    fmu_dir = Path(args.fmu_dir) if args.fmu_dir else DEFAULT_BUILD_DIR
+    if args.fmu_dir is None:
+        ensure_built(fmu_dir)
+    update, bar = _progress_bar(args.quiet, scenario.stop_time)
+    try:
+        result = simulate(fish_system(), scenario, fmu_dir, options, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    write_results(out_dir, result.frame, result.units)
+    wall = time.perf_counter() - start
+    simulated = float(result.frame["time"].iloc[-1])
+    summary = {
+        "status": result.status,
+        "error": result.error,
+        "stop_time_s": result.stop_time,
+        "simulated_time_s": simulated,
+        "wall_time_s": wall,
+        "real_time_factor": simulated / wall if wall > 0 else None,
+        "load_time_s": result.load_time_s,
+        "simulation_time_s": result.simulation_time_s,
+        "do_step_calls": result.do_steps,
+        "coupling": result.coupling,
+        "base_step_s": result.base_step,
+        "steps_s": result.steps,
+        "scenario": {"file": str(path), "name": scenario.name, "description": scenario.description,
+                     "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
+        "parameters": result.parameters,
+        "versions": versions(),
+    }
+    summary.update(compute(result.frame, scenario.metrics) if result.status == "ok" else {})
+    write_summary(out_dir, summary)
+    if not args.no_plots and result.status == "ok":
+        from .plots import scenario_figures
+        scenario_figures(out_dir)
+    if not args.quiet:
+        _report(summary, out_dir)
+    if result.status != "ok":
+        print(f"orchestrator: run {result.status}: {result.error} (results up to t = {simulated:g} s in {out_dir})",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _report(summary: dict, out_dir: Path) -> None:
+    skip = {"status", "error", "scenario", "parameters", "versions", "steps_s", "stop_time_s", "simulated_time_s"}
+    print(f"{summary['scenario']['name']}: {summary['status']}, {summary['simulated_time_s']:g} s simulated "
+          f"in {summary['wall_time_s']:.2f} s -> {out_dir}")
+    for key, value in summary.items():
+        if key not in skip:
+            shown = f"{value:.6g}" if isinstance(value, float) else value
+            print(f"  {key:32s} {shown}")
+
+
+def command_list(args: argparse.Namespace) -> int:
+    for path in sorted(SCENARIO_DIR.glob("*.csv")):
+        try:
+            description = load_scenario(path).description
+        except ScenarioError as error:
+            description = f"(unreadable: {error})"
+        print(f"{path.stem:18s} {description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="orchestrator", description="Co-simulation of the RoboFish FMUs.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="run a scenario file")
+    run.add_argument("scenario", help="scenario CSV (a bare name is looked up in scenarios/)")
+    run.add_argument("--out", type=Path, help="run directory (default: runs/<scenario name>/)")
+    run.add_argument("--stop-time", type=float, help="stop time [s], overrides the scenario's")
+    run.add_argument("--set", action="append", default=[], metavar="INST.VAR=VALUE",
+                     help="set a parameter or input start value, e.g. 'controller.zigzag_bias [deg]=25'; "
+                          "'*.VAR' sets it on every instance that has it")
+    run.add_argument("--step", action="append", default=[], metavar="INST=DT",
+                     help="communication step of one FMU [s], e.g. propulsion=0.005")
+    run.add_argument("--coupling", choices=COUPLINGS, help="coupling order (default: the scenario's)")
+    run.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
+    run.add_argument("--no-plots", action="store_true", help="write no figures")
+    run.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    run.set_defaults(func=command_run)
+    listing = sub.add_parser("list", help="list the scenarios in scenarios/")
+    listing.set_defaults(func=command_list)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except UserError as error:
+        if debug:
+            raise
+        print(f"orchestrator: error: {error}", file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print("orchestrator: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,20 @@
+"""Errors a user can act on. The CLI prints them as one line and exits non-zero."""
+from __future__ import annotations
+
+import difflib
+
+
+class UserError(Exception):
+    """Bad input: a file, an option or a value. Exit code 2."""
+    exit_code = 2
+
+
+class RunError(UserError):
+    """A simulation that failed while running (an FMU error, a non-finite state). Exit code 1."""
+    exit_code = 1
+
+
+def suggest(name: str, choices) -> str:
+    """' (did you mean X?)' for the closest of `choices`, or ''."""
+    close = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""

@@ -1,0 +1,396 @@
+"""The multi-rate co-simulation master: runs the system's FMUs with fmpy.
+
+Algorithm (documented coupling):
+- Every FMU has its own communication step h_i, an integer multiple R_i of the base
+  step h (the smallest); anything else is refused at start-up. Time is t_k = k h from
+  the integer tick k, never accumulated.
+- At tick k the FMUs with k mod R_i = 0 step from t_k to t_k + h_i, in the system's
+  order. Before stepping, an FMU's connected inputs are set from the outputs:
+  Gauss-Seidel reads the latest outputs (those of FMUs already stepped at this tick
+  included); Jacobi reads the outputs as they were at the start of the tick. Between
+  its steps a slow FMU's outputs are held (zero-order hold) for the fast ones.
+- Scenario inputs are sampled at each of the FMU's step starts: held between
+  breakpoints, or linearly interpolated for `linear` columns.
+- The last step of an FMU whose h_i does not divide the stop time is shortened.
+- Outputs are recorded every output interval into a preallocated array.
+The FMI lifecycle (instantiate, setup, initialise, step, terminate, free) is run in
+one place and always ends with terminate and freeInstance, also on an error.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi1 import calloc, free
+
+from .errors import RunError, UserError, suggest
+from .scenario import COUPLINGS, Scenario, Series, Value
+from .system import System
+from .units import convert
+
+STEP_TOLERANCE = 1e-9
+
+
+@dataclass
+class RunOptions:
+    """Command-line choices applied on top of a scenario."""
+    stop_time: float | None = None
+    steps: dict[str, float] = field(default_factory=dict)
+    parameters: dict[str, Value] = field(default_factory=dict)
+    coupling: str | None = None
+    output_interval: float | None = None
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the results table (up to the last good step), its status
+    ('ok', 'failed' or 'interrupted'), the error if any, and timings."""
+    frame: pd.DataFrame
+    units: dict[str, str]
+    status: str
+    error: str | None
+    steps: dict[str, float]
+    base_step: float
+    coupling: str
+    stop_time: float
+    load_time_s: float
+    simulation_time_s: float
+    do_steps: int
+    parameters: dict[str, float]
+
+
+@dataclass
+class _Instance:
+    """One loaded FMU with its precomputed value references and buffers."""
+    name: str
+    md: object
+    variables: dict
+    step: float
+    ratio: int
+    slave: FMU2Slave | None = None
+    messages: list[str] = field(default_factory=list)
+    out_names: list[str] = field(default_factory=list)
+    out_slice: slice = field(default_factory=lambda: slice(0, 0))
+    in_vrs: list[int] = field(default_factory=list)
+    in_sources: list[int] = field(default_factory=list)      # signal index of each connected input
+    schedules: list[np.ndarray] = field(default_factory=list)  # per scheduled input: value at each step
+    initialized: bool = False
+
+
+def resolve_steps(system: System, scenario: Scenario, options: RunOptions) -> tuple[dict[str, float], float]:
+    """Per-instance steps (defaults, then scenario, then command line) and the base step;
+    UserError unless every step is a positive integer multiple of the smallest."""
+    names = [c.name for c in system.components]
+    steps = {c.name: c.step for c in system.components}
+    for source in (scenario.steps, options.steps):
+        for name, value in source.items():
+            if name not in steps:
+                raise UserError(f"step: unknown instance '{name}'{suggest(name, names)}; instances: {', '.join(names)}")
+            seconds = value.value if isinstance(value, Value) else float(value)
+            if not (math.isfinite(seconds) and seconds > 0.0):
+                raise UserError(f"step.{name} must be a positive number of seconds, got {seconds!r}")
+            steps[name] = seconds
+    base = min(steps.values())
+    for name, h in steps.items():
+        ratio = h / base
+        if abs(ratio - round(ratio)) > STEP_TOLERANCE * ratio:
+            raise UserError(f"step sizes must be integer multiples of the smallest ({base:g} s): "
+                            f"{name} has {h:g} s = {ratio:.4g} x {base:g} s")
+    return steps, base
+
+
+def _ticks(duration: float, base: float, what: str) -> int:
+    """duration / base as an integer, or UserError."""
+    n = duration / base
+    if abs(n - round(n)) > STEP_TOLERANCE * max(1.0, n) or round(n) < 1:
+        raise UserError(f"{what} ({duration:g} s) must be a positive integer multiple of the base step {base:g} s")
+    return int(round(n))
+
+
+def _logger(messages: list[str]):
+    """An fmi2 logger callback that keeps the FMU's messages."""
+    def log(env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        messages.append(text)
+    return fmi2CallbackLoggerTYPE(log)
+
+
+def _load(system: System, fmu_dir: Path) -> tuple[list[_Instance], dict[str, str]]:
+    """Read each component's model description; UserError for a missing or corrupt FMU."""
+    instances, paths = [], {}
+    for comp in system.components:
+        path = fmu_dir / f"{comp.fmu}.fmu"
+        if not path.exists():
+            raise UserError(f"{path}: FMU not found; build the FMUs with 'python build.py'")
+        try:
+            md = read_model_description(str(path))
+        except Exception as error:          # fmpy raises bare Exception for a bad model description
+            raise UserError(f"{path}: not a valid FMU ({error}); rebuild with 'python build.py --force'") from None
+        instances.append(_Instance(comp.name, md, {v.name: v for v in md.modelVariables}, comp.step, 1))
+        paths[comp.name] = str(path)
+    return instances, paths
+
+
+def _variable(instances: dict[str, _Instance], target: str, what: str):
+    """(instance, variable) of 'instance.variable', or UserError with a suggestion."""
+    inst_name, _, var_name = target.partition(".")
+    if inst_name not in instances:
+        raise UserError(f"{what}: unknown instance '{inst_name}'{suggest(inst_name, instances)}; "
+                        f"instances: {', '.join(instances)}")
+    inst = instances[inst_name]
+    if var_name not in inst.variables:
+        settable = [n for n, v in inst.variables.items() if v.causality in ("parameter", "input")]
+        raise UserError(f"{what}: {inst_name} has no variable '{var_name}'{suggest(var_name, settable)}")
+    return inst, inst.variables[var_name]
+
+
+def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Value],
+                       driven: dict[str, str]) -> dict[str, dict[str, float]]:
+    """instance -> {variable: SI value} for parameters and input start values."""
+    resolved: dict[str, dict[str, float]] = {name: {} for name in instances}
+    for target, value in parameters.items():
+        inst_name, _, var_name = target.partition(".")
+        if inst_name == "*":
+            hits = [i for i in instances.values() if var_name in i.variables]
+            if not hits:
+                raise UserError(f"{value.origin}: no instance has a variable '{var_name}'")
+            targets = [f"{i.name}.{var_name}" for i in hits]
+        else:
+            targets = [target]
+        for full in targets:
+            inst, var = _variable(instances, full, value.origin)
+            if var.causality not in ("parameter", "input"):
+                raise UserError(f"{value.origin}: {full} is an {var.causality}, it cannot be set")
+            if full in driven:
+                raise UserError(f"{value.origin}: {full} is driven by {driven[full]}, it cannot be set")
+            number = convert(f"{value.origin}: {full}", value.value, value.unit, var.unit)
+            if var.type == "Integer":
+                if number != int(number):
+                    raise UserError(f"{value.origin}: {full} is an integer, got {number:g}")
+            resolved[inst.name][var.name] = number
+    return resolved
+
+
+def _schedule(series: Series, var, step: float, count: int) -> np.ndarray:
+    """Value of a scenario column at each of `count` step starts of an FMU [SI]."""
+    values = np.array([convert(series.origin + f": {series.target}", v, series.unit, var.unit)
+                       for v in series.values])
+    times = np.arange(count) * step
+    if series.linear:
+        held = np.interp(times, series.times, values)
+    else:
+        held = values[np.clip(np.searchsorted(series.times, times, side="right") - 1, 0, None)]
+    start = float(var.start) if var.start is not None else 0.0
+    return np.where(times < series.times[0] - STEP_TOLERANCE, start, held)
+
+
+class _Buffers:
+    """ctypes arrays for one FMU's batched set/get calls, with numpy views on them."""
+
+    def __init__(self, in_vrs: list[int], out_vrs: list[int]) -> None:
+        self.n_in, self.n_out = len(in_vrs), len(out_vrs)
+        self.in_vr = (ctypes.c_uint * max(1, self.n_in))(*in_vrs)
+        self.in_val = (ctypes.c_double * max(1, self.n_in))()
+        self.in_view = np.ctypeslib.as_array(self.in_val)[:self.n_in]
+        self.out_vr = (ctypes.c_uint * max(1, self.n_out))(*out_vrs)
+        self.out_val = (ctypes.c_double * max(1, self.n_out))()
+        self.out_view = np.ctypeslib.as_array(self.out_val)[:self.n_out]
+
+
+def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
+             progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring."""
+    options = options or RunOptions()
+    stop_time = options.stop_time if options.stop_time is not None else scenario.stop_time
+    if not (math.isfinite(stop_time) and stop_time > 0.0):
+        raise UserError(f"stop time must be > 0 s, got {stop_time!r}")
+    coupling = options.coupling or scenario.coupling
+    if coupling not in COUPLINGS:
+        raise UserError(f"coupling must be one of {', '.join(COUPLINGS)}, got '{coupling}'")
+    output_interval = options.output_interval or scenario.output_interval
+    steps, base = resolve_steps(system, scenario, options)
+    n_ticks = _ticks(stop_time, base, "stop time")
+    out_ratio = _ticks(output_interval, base, "output interval")
+
+    load_start = time.perf_counter()
+    instance_list, paths = _load(system, Path(fmu_dir))
+    instances = {i.name: i for i in instance_list}
+    for inst in instance_list:
+        inst.step = steps[inst.name]
+        inst.ratio = int(round(inst.step / base))
+    driven = system.driven_inputs()
+    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven)
+
+    # signal vector: every output of every instance, in system order
+    columns, units, offset = [], {"time": "s"}, 0
+    for inst in instance_list:
+        inst.out_names = [v.name for v in inst.md.modelVariables if v.causality == "output"]
+        inst.out_slice = slice(offset, offset + len(inst.out_names))
+        offset += len(inst.out_names)
+        for n in inst.out_names:
+            columns.append(f"{inst.name}.{n}")
+            units[f"{inst.name}.{n}"] = inst.variables[n].unit or "1"
+    index = {name: i for i, name in enumerate(columns)}
+    for conn in system.connections:
+        inst, var = _variable(instances, conn.target, "system connection")
+        if conn.source not in index:
+            raise UserError(f"system connection: {conn.source} is not an output")
+        inst.in_vrs.append(var.valueReference)
+        inst.in_sources.append(index[conn.source])
+    scheduled_vrs: dict[str, list[int]] = {name: [] for name in instances}
+    for series in scenario.series:
+        inst, var = _variable(instances, series.target, series.origin)
+        if var.causality != "input":
+            raise UserError(f"{series.origin}: column {series.target} is an {var.causality}; "
+                            "only inputs can vary in time (set parameters in a '# name = value' line)")
+        if series.target in driven:
+            raise UserError(f"{series.origin}: column {series.target} is driven by {driven[series.target]}")
+        count = math.ceil(n_ticks / inst.ratio)
+        inst.schedules.append(_schedule(series, var, inst.step, count))
+        scheduled_vrs[inst.name].append(var.valueReference)
+
+    n_rows = n_ticks // out_ratio + 1 + (1 if n_ticks % out_ratio else 0)
+    data = np.full((n_rows, len(columns)), np.nan)
+    row_ticks = np.zeros(n_rows, dtype=np.int64)
+    signal = np.zeros(len(columns))
+    snapshot = np.zeros(len(columns))
+    unzip_dirs, status, error, rows, do_steps = [], "ok", None, 0, 0
+    sim_start = load_start
+    try:
+        for inst in instance_list:
+            unzip = tempfile.mkdtemp(prefix=f"robofish_{inst.name}_")
+            unzip_dirs.append(unzip)
+            extract(paths[inst.name], unzip)
+            inst.slave = FMU2Slave(guid=inst.md.guid, unzipDirectory=unzip,
+                                   modelIdentifier=inst.md.coSimulation.modelIdentifier, instanceName=inst.name)
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = _logger(inst.messages)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            inst.slave.instantiate(callbacks=callbacks, loggingOn=False)
+            inst.slave.setupExperiment(startTime=0.0, stopTime=stop_time)
+            inst.slave.enterInitializationMode()
+            inst.initialized = True
+            reals = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "Real"}
+            ints = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "Integer"}
+            first = {vr: sched[0] for vr, sched in zip(scheduled_vrs[inst.name], inst.schedules)}
+            if reals or first:
+                inst.slave.setReal([inst.variables[n].valueReference for n in reals] + list(first),
+                                   list(reals.values()) + list(first.values()))
+            if ints:
+                inst.slave.setInteger([inst.variables[n].valueReference for n in ints], [int(v) for v in ints.values()])
+            _call(inst, "exitInitializationMode", 0.0, inst.slave.exitInitializationMode)
+        buffers = {}
+        for inst in instance_list:
+            b = _Buffers(inst.in_vrs + scheduled_vrs[inst.name],
+                         [inst.variables[n].valueReference for n in inst.out_names])
+            inst.slave.fmi2GetReal(inst.slave.component, b.out_vr, b.n_out, b.out_val)
+            signal[inst.out_slice] = b.out_view
+            buffers[inst.name] = b
+        data[0] = signal
+        rows = 1
+        sim_start = time.perf_counter()
+        plan = [(inst, buffers[inst.name], np.array(inst.in_sources, dtype=np.intp), len(inst.in_sources))
+                for inst in instance_list]
+        jacobi = coupling == "jacobi"
+        for k in range(n_ticks):
+            t = k * base
+            source = signal
+            if jacobi:
+                np.copyto(snapshot, signal)
+                source = snapshot
+            for inst, b, sources, n_conn in plan:
+                if k % inst.ratio:
+                    continue
+                j = k // inst.ratio
+                if n_conn:
+                    np.take(source, sources, out=b.in_view[:n_conn])
+                for m, sched in enumerate(inst.schedules):
+                    b.in_view[n_conn + m] = sched[j]
+                slave = inst.slave
+                if b.n_in:
+                    slave.fmi2SetReal(slave.component, b.in_vr, b.n_in, b.in_val)
+                h = min(inst.ratio, n_ticks - k) * base
+                status_code = slave.fmi2DoStep(slave.component, t, h, 1)
+                do_steps += 1
+                if status_code != 0:
+                    raise RunError(_failure(inst, t, status_code))
+                slave.fmi2GetReal(slave.component, b.out_vr, b.n_out, b.out_val)
+                signal[inst.out_slice] = b.out_view
+            if (k + 1) % out_ratio == 0 or k + 1 == n_ticks:
+                if not np.isfinite(signal).all():
+                    bad = columns[int(np.argmin(np.isfinite(signal)))]
+                    raise RunError(f"{bad} is not finite at t = {(k + 1) * base:g} s")
+                data[rows] = signal
+                row_ticks[rows] = k + 1
+                rows += 1
+            if progress is not None and k % 1000 == 0:
+                progress(k, n_ticks)
+    except RunError as failure:
+        status, error = "failed", str(failure)
+    except KeyboardInterrupt:
+        status, error = "interrupted", "interrupted by the user (Ctrl-C)"
+    except Exception as failure:            # an fmpy call that raised: name the instance
+        if not any(i.initialized for i in instance_list):
+            raise
+        status, error = "failed", f"{failure}; FMU messages: {_messages(instance_list)}"
+    finally:
+        sim_end = time.perf_counter()
+        _shutdown(instance_list)
+        for unzip in unzip_dirs:
+            shutil.rmtree(unzip, ignore_errors=True)
+    if status == "failed" and rows == 0:
+        raise RunError(error)
+    frame = pd.DataFrame(data[:rows], columns=columns)
+    frame.insert(0, "time", row_ticks[:rows] * base)
+    parameters = {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
+    return RunResult(frame=frame, units=units, status=status, error=error, steps=steps, base_step=base,
+                     coupling=coupling, stop_time=stop_time, load_time_s=sim_start - load_start,
+                     simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=parameters)
+
+
+def _call(inst: _Instance, what: str, t: float, fn) -> None:
+    """Call an fmpy function, turning its exception into a RunError with the FMU's messages."""
+    try:
+        fn()
+    except Exception as error:
+        raise RunError(f"{inst.name}: {what} failed at t = {t:g} s: "
+                       f"{'; '.join(inst.messages[-3:]) or error}") from None
+
+
+def _failure(inst: _Instance, t: float, code: int) -> str:
+    names = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}
+    detail = "; ".join(inst.messages[-3:]) or "no message"
+    return f"{inst.name}: doStep at t = {t:g} s returned {names.get(code, code)}: {detail}"
+
+
+def _messages(instances: list[_Instance]) -> str:
+    return "; ".join(f"{i.name}: {m}" for i in instances for m in i.messages[-2:]) or "none"
+
+
+def _shutdown(instances: list[_Instance]) -> None:
+    """terminate and freeInstance every instantiated FMU, whatever state it is in."""
+    for inst in instances:
+        if inst.slave is None:
+            continue
+        try:
+            if inst.initialized:
+                inst.slave.terminate()
+        except Exception:
+            pass                    # a failed FMU may refuse terminate; it is freed below all the same
+        try:
+            inst.slave.freeInstance()
+        except Exception:
+            pass
+        inst.slave = None

@@ -1,0 +1,147 @@
+"""Metrics of a run, computed from its results table alone (so they work on results
+from any tool that writes the same columns). SI units unless a key says `_deg`.
+
+Manoeuvre definitions follow IMO MSC.137(76) with the tail bias as the rudder:
+advance is the distance along the original course from the execute point to where
+the heading has changed by 90 deg, transfer the distance across it there, tactical
+diameter the distance across at 180 deg; zig-zag overshoots are the heading change
+beyond the threshold after each bias reversal.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+YAW = "body.psi"
+BIAS = "controller.tail_bias"
+FREQUENCY = "controller.tail_frequency"
+
+
+def unwrapped_yaw(frame: pd.DataFrame) -> np.ndarray:
+    """Continuous yaw [rad] from the wrapped body.psi column."""
+    return np.unwrap(frame[YAW].to_numpy())
+
+
+def whole_cycles_window(frame: pd.DataFrame, fraction: float = 0.5) -> np.ndarray:
+    """Boolean mask of the last whole tail-beat cycles within the final `fraction` of the run
+    (the start-up transient excluded)."""
+    t = frame["time"].to_numpy()
+    f = float(frame[FREQUENCY].iloc[-1]) if FREQUENCY in frame else 0.0
+    start = t[-1] - fraction * (t[-1] - t[0])
+    if f > 0.0:
+        cycles = math.floor((t[-1] - start) * f + 1e-9)
+        if cycles >= 1:
+            start = t[-1] - cycles / f
+    return t >= start - 1e-9
+
+
+def forward(frame: pd.DataFrame) -> dict:
+    """Cycle-averaged surge speed and the Strouhal number of the cruise."""
+    window = whole_cycles_window(frame)
+    u = float(frame["body.u"][window].mean())
+    f = float(frame[FREQUENCY].iloc[-1])
+    tip = frame["propulsion.tip_y"][window]
+    amplitude = float(tip.max() - tip.min())
+    return {"mean_surge_speed_m_s": u, "tail_beat_frequency_hz": f,
+            "tail_amplitude_peak_to_peak_m": amplitude,
+            "strouhal_number": f * amplitude / u if u > 0 else float("nan")}
+
+
+def drift(frame: pd.DataFrame) -> dict:
+    """Mean ground velocity in NED over whole cycles after the transient."""
+    window = whole_cycles_window(frame)
+    t = frame["time"][window].to_numpy()
+    pos = frame[["body.x", "body.y", "body.z"]][window].to_numpy()
+    velocity = (pos[-1] - pos[0]) / (t[-1] - t[0])
+    return {"mean_ground_velocity_ned_m_s": [float(v) for v in velocity]}
+
+
+def _maneuver_start(frame: pd.DataFrame) -> int:
+    """Row index where the bias first leaves zero (the execute point)."""
+    active = np.flatnonzero(np.abs(frame[BIAS].to_numpy()) > 1e-12)
+    if len(active) == 0:
+        raise ValueError("the run has no manoeuvre: controller.tail_bias stays zero")
+    return int(active[0])
+
+
+def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Least-squares circle (centre x, centre y, radius) through points (Kasa 1976)."""
+    a = np.column_stack((x, y, np.ones_like(x)))
+    b = x * x + y * y
+    c, *_ = np.linalg.lstsq(a, b, rcond=None)
+    cx, cy = c[0] / 2.0, c[1] / 2.0
+    return float(cx), float(cy), float(math.sqrt(c[2] + cx * cx + cy * cy))
+
+
+def turning(frame: pd.DataFrame) -> dict:
+    """Advance, transfer, tactical diameter and steady turning radius [m]."""
+    i0 = _maneuver_start(frame)
+    yaw = unwrapped_yaw(frame)
+    change = np.abs(yaw - yaw[i0])
+    x, y = frame["body.x"].to_numpy(), frame["body.y"].to_numpy()
+    course = yaw[i0]
+    along = (x - x[i0]) * math.cos(course) + (y - y[i0]) * math.sin(course)
+    across = np.abs(-(x - x[i0]) * math.sin(course) + (y - y[i0]) * math.cos(course))
+
+    def at(angle: float) -> int:
+        hits = np.flatnonzero(change[i0:] >= angle)
+        if len(hits) == 0:
+            raise ValueError(f"the heading never changes by {math.degrees(angle):.0f} deg; run longer")
+        return i0 + int(hits[0])
+
+    i90, i180 = at(math.pi / 2), at(math.pi)
+    steady = change >= math.pi                       # the transient is over after 180 deg
+    if change[-1] > 3.0 * math.pi:
+        steady &= change >= change[-1] - 2.0 * math.pi  # the last full turn only
+    _, _, radius = fit_circle(x[steady], y[steady])
+    return {"advance_m": float(along[i90]), "transfer_m": float(across[i90]),
+            "tactical_diameter_m": float(across[i180]), "steady_turning_radius_m": radius,
+            "heading_change_deg": float(math.degrees(change[-1]))}
+
+
+def zigzag(frame: pd.DataFrame) -> dict:
+    """First and second overshoot angles [deg] and the zig-zag period [s]."""
+    i0 = _maneuver_start(frame)
+    yaw = np.degrees(unwrapped_yaw(frame))
+    change = yaw - yaw[i0]
+    bias = np.sign(frame[BIAS].to_numpy())
+    t = frame["time"].to_numpy()
+    flips = i0 + np.flatnonzero(np.diff(bias[i0:]) != 0) + 1
+    if len(flips) < 3:
+        raise ValueError(f"the zig-zag reversed its bias {len(flips)} times; 3 are needed (run longer)")
+    threshold_1 = change[flips[0] - 1]
+    first = float(change[flips[0]:flips[1]].max() - threshold_1)
+    threshold_2 = change[flips[1] - 1]
+    second = float(threshold_2 - change[flips[1]:flips[2]].min())
+    crossings = int(np.sum(np.diff(np.sign(np.abs(change[i0:]) - abs(threshold_1))) > 0))
+    return {"first_overshoot_deg": first, "second_overshoot_deg": second,
+            "zigzag_period_s": float(t[flips[2]] - t[flips[0]]),
+            "bias_reversals": int(len(flips)), "threshold_crossings": crossings}
+
+
+def trajectory(frame: pd.DataFrame) -> dict:
+    """RMS and final position error [m], final attitude error [deg] of the tracking run."""
+    pos = frame[["controller.e_x", "controller.e_y", "controller.e_z"]].to_numpy()
+    att = frame[["controller.e_phi", "controller.e_theta", "controller.e_psi"]].to_numpy()
+    distance = np.linalg.norm(pos, axis=1)
+    return {"rms_position_error_m": float(np.sqrt(np.mean(distance ** 2))),
+            "final_position_error_m": float(distance[-1]),
+            "final_attitude_error_deg": float(np.degrees(np.abs(att[-1]).max())),
+            "max_position_error_m": float(distance.max())}
+
+
+METRIC_FUNCTIONS = {"forward": forward, "drift": drift, "turning": turning, "zigzag": zigzag,
+                    "trajectory": trajectory}
+
+
+def compute(frame: pd.DataFrame, names) -> dict:
+    """The metrics `names` of a results table; a metric that cannot be computed says why."""
+    out = {}
+    for name in names:
+        try:
+            out.update(METRIC_FUNCTIONS[name](frame))
+        except (ValueError, KeyError, IndexError) as error:
+            out[f"{name}_error"] = str(error)
+    return out

@@ -1,0 +1,83 @@
+"""A run directory: `results.csv` (time plus every output, units in the header) and
+`summary.json` (status, timings, settings, versions, metrics). Both are written to a
+temporary name and renamed, so a file is never left half-written."""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import re
+from importlib import metadata
+from pathlib import Path
+
+import pandas as pd
+
+from .errors import UserError
+
+HEADER = re.compile(r"^(.*?)\s*\[([^\[\]]*)\]\s*$")
+FLOAT_FORMAT = "%.12g"
+
+
+def prepare(out_dir: Path) -> Path:
+    """Create `out_dir` and check it can be written, or raise UserError."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        raise UserError(f"{out_dir}: output folder cannot be written ({error.strerror})") from None
+    return out_dir
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def write_results(out_dir: Path, frame: pd.DataFrame, units: dict[str, str]) -> Path:
+    """results.csv with headers 'name [unit]'."""
+    path = Path(out_dir) / "results.csv"
+    labelled = frame.rename(columns={c: f"{c} [{units.get(c, '1')}]" for c in frame.columns})
+    _atomic_write(path, lambda tmp: labelled.to_csv(tmp, index=False, float_format=FLOAT_FORMAT))
+    return path
+
+
+def read_results(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
+    """A results.csv as (frame with bare names, name -> unit)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "results.csv"
+    try:
+        frame = pd.read_csv(path)
+    except FileNotFoundError:
+        raise UserError(f"{path}: no results file") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as error:
+        raise UserError(f"{path}: not a results CSV ({error})") from None
+    names, units = {}, {}
+    for column in frame.columns:
+        match = HEADER.match(column)
+        name, unit = (match.group(1), match.group(2)) if match else (column, "1")
+        names[column], units[name] = name, unit
+    return frame.rename(columns=names), units
+
+
+def write_summary(out_dir: Path, summary: dict) -> Path:
+    """summary.json (NaN written as null)."""
+    path = Path(out_dir) / "summary.json"
+    clean = json.loads(json.dumps(summary, default=float).replace("NaN", "null"))
+    _atomic_write(path, lambda tmp: tmp.write_text(json.dumps(clean, indent=2, sort_keys=False) + "\n"))
+    return path
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and of the packages a run depends on."""
+    out = {"python": platform.python_version()}
+    for package in ("robofish", "fmpy", "pythonfmu", "numpy", "scipy", "pandas"):
+        try:
+            out[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            out[package] = "not installed"
+    return out

@@ -1,0 +1,76 @@
+"""The fish as one system of FMUs: its components, their default step sizes and the
+connections between them. This is the only place where the wiring is written.
+
+Default communication steps (the paper's multi-rate structure): the current changes
+over minutes (0.1 s), the controller samples at 50 Hz (0.02 s), the tail and the
+body exchange forces and velocities at 100 Hz (0.01 s); inside, the servos take
+2 ms RK4 sub-steps and the body 5 ms ones. Gauss-Seidel order: current, controller,
+propulsion, body (each reads what the ones before it produced in the same step).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SNAME_ETA = ("x", "y", "z", "phi", "theta", "psi")
+SNAME_NU = ("u", "v", "w", "p", "q", "r")
+SNAME_TAU = ("X", "Y", "Z", "K", "M", "N")
+
+
+@dataclass(frozen=True)
+class Component:
+    """One FMU instance of the system."""
+    name: str           # instance name, used as `name.variable` in scenarios and results
+    fmu: str            # model identifier: the FMU file is `<fmu>.fmu` in the build folder
+    step: float         # default communication step [s]
+    description: str
+
+
+@dataclass(frozen=True)
+class Connection:
+    """An output of one instance driving an input of another."""
+    source: str         # "instance.variable"
+    target: str         # "instance.variable"
+
+
+@dataclass(frozen=True)
+class System:
+    """Components in Gauss-Seidel order, and their connections."""
+    name: str
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...]
+
+    def component(self, name: str) -> Component:
+        """The component called `name` (KeyError if there is none)."""
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def driven_inputs(self) -> dict[str, str]:
+        """target -> source of every connection."""
+        return {c.target: c.source for c in self.connections}
+
+
+def _links(source: str, target: str, pairs) -> list[Connection]:
+    return [Connection(f"{source}.{a}", f"{target}.{b}") for a, b in pairs]
+
+
+def fish_system() -> System:
+    """The robotic fish: current, controller, propulsion and body."""
+    components = (
+        Component("current", "FishCurrent", 0.1, "ocean current in NED"),
+        Component("controller", "FishController", 0.02, "guidance and control"),
+        Component("propulsion", "FishPropulsion", 0.01, "servos, tail and caudal-fin thrust"),
+        Component("body", "FishBody", 0.01, "6-DOF body dynamics and kinematics"),
+    )
+    connections = (
+        _links("current", "body", [(f"current_{c}", f"current_{c}") for c in ("north", "east", "down")])
+        + _links("body", "propulsion", [(f"{n}_r", f"{n}_r") for n in SNAME_NU])
+        + _links("body", "controller", [(n, n) for n in SNAME_ETA + SNAME_NU])
+        + _links("controller", "propulsion", [("tail_frequency", "frequency"),
+                                              ("tail_undulation_angle", "undulation_angle"),
+                                              ("tail_bias", "bias")])
+        + _links("propulsion", "body", [(n, f"prop_{n}") for n in SNAME_TAU])
+        + _links("controller", "body", [(n, f"ctrl_{n}") for n in SNAME_TAU])
+    )
+    return System("robofish", components, tuple(connections))
