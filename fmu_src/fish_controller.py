@@ -32,12 +32,14 @@ class FishController(FishFmu):
                       ("tail_undulation_angle", "undulation angle to the propulsion [rad]"),
                       ("tail_bias", "tail bias to the propulsion [rad]")]
                      + [(n, f"controller {d} on the body [{u}]") for n, d, u in FORCES]
-                     + [(f"e_{n}", f"tracking error of {d}, reference - measured [{u}]") for n, d, u in ETA])
+                     + [(f"e_{n}", f"tracking error of {d}, reference - measured [{u}]") for n, d, u in ETA]
+                     + [("heading", "yaw averaged over one tail-beat period, unwrapped [rad]")])
 
     def setup(self):
         self.law = Controller(int(self.mode), self.record(ControllerSettings),
                               body_model(self.record(Fish), self.record(Water)))
         self.tail_frequency, self.tail_undulation_angle, self.tail_bias = self.frequency, self.undulation_angle, 0.0
+        self.heading = self.psi
 
     def advance(self, current_time, step_size):
         eta = np.array([getattr(self, n) for n, _, _ in ETA])
@@ -49,3 +51,4 @@ class FishController(FishFmu):
             setattr(self, name, float(value))
         for (name, _, _), value in zip(ETA, out.error):
             setattr(self, f"e_{name}", float(value))
+        self.heading = out.heading

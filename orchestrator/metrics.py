@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 YAW = "body.psi"
+HEADING = "controller.heading"
 BIAS = "controller.tail_bias"
 FREQUENCY = "controller.tail_frequency"
 
@@ -22,6 +23,12 @@ FREQUENCY = "controller.tail_frequency"
 def unwrapped_yaw(frame: pd.DataFrame) -> np.ndarray:
     """Continuous yaw [rad] from the wrapped body.psi column."""
     return np.unwrap(frame[YAW].to_numpy())
+
+
+def heading(frame: pd.DataFrame) -> np.ndarray:
+    """Course heading [rad]: the controller's tail-beat-averaged yaw when the results have
+    it, else the unwrapped yaw (the yaw's recoil oscillation is no change of course)."""
+    return frame[HEADING].to_numpy() if HEADING in frame else unwrapped_yaw(frame)
 
 
 def whole_cycles_window(frame: pd.DataFrame, fraction: float = 0.5) -> np.ndarray:
@@ -78,7 +85,7 @@ def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
 def turning(frame: pd.DataFrame) -> dict:
     """Advance, transfer, tactical diameter and steady turning radius [m]."""
     i0 = _maneuver_start(frame)
-    yaw = unwrapped_yaw(frame)
+    yaw = heading(frame)
     change = np.abs(yaw - yaw[i0])
     x, y = frame["body.x"].to_numpy(), frame["body.y"].to_numpy()
     course = yaw[i0]
@@ -104,7 +111,7 @@ def turning(frame: pd.DataFrame) -> dict:
 def zigzag(frame: pd.DataFrame) -> dict:
     """First and second overshoot angles [deg] and the zig-zag period [s]."""
     i0 = _maneuver_start(frame)
-    yaw = np.degrees(unwrapped_yaw(frame))
+    yaw = np.degrees(heading(frame))
     change = yaw - yaw[i0]
     bias = np.sign(frame[BIAS].to_numpy())
     t = frame["time"].to_numpy()

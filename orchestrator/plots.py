@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import unwrapped_yaw, whole_cycles_window  # noqa: E402
+from .metrics import heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
 from .rundir import read_results  # noqa: E402
 
 
@@ -53,7 +53,9 @@ def track(frame, out: Path) -> Path:
 def zigzag(frame, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(8, 4))
     yaw = np.degrees(unwrapped_yaw(frame))
-    ax.plot(frame["time"], yaw - yaw[0], label="yaw change")
+    course = np.degrees(heading(frame))
+    ax.plot(frame["time"], yaw - yaw[0], lw=0.6, alpha=0.6, label="yaw change")
+    ax.plot(frame["time"], course - course[0], lw=1.5, label="heading change (tail-beat mean)")
     ax.plot(frame["time"], np.degrees(frame["controller.tail_bias"]), label="tail bias")
     ax.set(xlabel="time [s]", ylabel="angle [deg]", title="20/20 zig-zag (paper Fig. 25)")
     ax.grid(True)
@@ -68,9 +70,10 @@ def trajectory(frame, out: Path) -> Path:
         line, = axes[0].plot(t, frame[f"body.{n}"], label=n)
         axes[0].plot(t, frame[f"body.{n}"] + frame[f"controller.e_{n}"], "--", color=line.get_color(), lw=0.8)
     for n in ("phi", "theta", "psi"):
-        value = np.degrees(frame[f"body.{n}"])
-        line, = axes[1].plot(t, value, label=n)
-        axes[1].plot(t, value + np.degrees(frame[f"controller.e_{n}"]), "--", color=line.get_color(), lw=0.8)
+        value = np.unwrap(frame[f"body.{n}"].to_numpy())
+        line, = axes[1].plot(t, np.degrees(value), label=n)
+        axes[1].plot(t, np.degrees(value + frame[f"controller.e_{n}"].to_numpy()), "--", color=line.get_color(),
+                     lw=0.8)
     axes[0].set(ylabel="position [m]", title="Trajectory test: actual (solid) and desired (dashed), Figs. 14-15")
     axes[1].set(xlabel="time [s]", ylabel="attitude [deg]")
     for ax in axes:

@@ -3,16 +3,22 @@
 Modes (integer `mode`):
 - 0 open loop: tail frequency, undulation angle and bias pass through from the inputs.
 - 1 turn: from `maneuver_start_time` on, a constant bias `turn_bias` (turning circle).
-- 2 zig-zag: from `maneuver_start_time` on, bias +zigzag_bias until the yaw change
+- 2 zig-zag: from `maneuver_start_time` on, bias +zigzag_bias until the heading change
   reaches +zigzag_threshold, then -zigzag_bias until -zigzag_threshold, and so on
   (paper section IV.D; IMO MSC.137(76) zig-zag test, the bias playing the rudder).
-- 3 heading hold: PID on the yaw error, output as bias, limited to +-bias_limit.
+- 3 heading hold: PID on the heading error (D on the heading's rate), output as bias,
+  limited to +-bias_limit.
+The heading of modes 2 and 3 is the yaw averaged over one tail-beat period (a moving
+average of the unwrapped yaw): the tail's recoil swings the yaw at the tail-beat
+frequency by several degrees, which is no change of course.
 - 4 track: 6-DOF PID on the error of eta against eta_ref with integral action and a
   restoring-force feed-forward from the estimated weight, buoyancy and CB height,
   output as generalized body forces (Fossen 2011 section 12.2.5, eq. 12.150:
   tau = g_hat(eta) + J^T(eta) [Kp e + Ki int e] - Kd nu, e = eta_ref - eta). The
   gains place a triple pole at -omega_b per DOF for the estimated inertia m_i of
-  M_RB + M_A: Kp = 3 m_i omega_b^2, Kd = 3 m_i omega_b, Ki = m_i omega_b^3.
+  M_RB + M_A: Kp = 3 m_i omega_b^2, Kd = 3 m_i omega_b, Ki = m_i omega_b^3, with one
+  omega_b for translation and a higher one for attitude: in a current the hull's Munk
+  moment (m_A2 - m_A1) u_r v_r is a negative yaw stiffness that a slow loop cannot hold.
   The paper's trajectory test runs "without knowledge of the current but with an
   estimation of the restoring parameters": the current is left to the integrator.
 Angles in rad, yaw error wrapped to [-pi, pi); yaw is unwrapped internally.
@@ -20,6 +26,7 @@ Angles in rad, yaw error wrapped to [-pi, pi); yaw is unwrapped internally.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,10 +52,12 @@ class ControllerSettings:
     heading_kp: float = spec(1.0, "1", "heading hold: bias per rad of yaw error", lo=0.0, lo_open=False)
     heading_ki: float = spec(0.05, "1/s", "heading hold: bias per rad s of integrated yaw error",
                              lo=0.0, lo_open=False)
-    heading_kd: float = spec(0.5, "s", "heading hold: bias per rad/s of yaw rate", lo=0.0, lo_open=False)
+    heading_kd: float = spec(0.5, "s", "heading hold: bias per rad/s of heading rate", lo=0.0, lo_open=False)
     bias_limit: float = spec(math.radians(30.0), "rad", "largest bias the heading hold commands", lo=0.0,
                              hi=math.pi / 2)
-    track_bandwidth: float = spec(0.8, "rad/s", "track: closed-loop pole omega_b of every DOF", lo=0.0)
+    track_bandwidth: float = spec(0.8, "rad/s", "track: closed-loop pole omega_b of x, y, z", lo=0.0)
+    track_attitude_bandwidth: float = spec(3.0, "rad/s", "track: closed-loop pole omega_b of phi, theta, psi",
+                                           lo=0.0)
     track_integral_limit: float = spec(5.0, "N", "track: largest integral force (N) or moment (N m) per DOF",
                                        lo=0.0)
 
@@ -61,6 +70,7 @@ class ControlOutput:
     bias: float                 # [rad]
     tau: np.ndarray             # generalized body force [N, N m]
     error: np.ndarray           # eta_ref - eta [m, rad]
+    heading: float              # tail-beat-averaged unwrapped yaw [rad]
 
 
 class Controller:
@@ -73,10 +83,12 @@ class Controller:
         self.mode = mode
         self.settings = settings
         self.model = model
-        w = settings.track_bandwidth
+        w = np.repeat([settings.track_bandwidth, settings.track_attitude_bandwidth], 3)
         self.kp = 3.0 * model.m_total * w * w
         self.kd = 3.0 * model.m_total * w
         self.ki = model.m_total * w ** 3
+        self.yaw_samples: deque[float] = deque()
+        self.previous_heading: float | None = None
         self.integral = np.zeros(6)
         self.heading_integral = 0.0
         self.yaw: float | None = None       # unwrapped yaw [rad]
@@ -84,17 +96,23 @@ class Controller:
         self.zigzag_sign = 1.0
         self.started = False
 
-    def _unwrap(self, psi: float) -> float:
+    def _heading(self, psi: float, frequency: float, dt: float) -> float:
+        """Unwrapped yaw averaged over the last tail-beat period 1/frequency [rad]."""
         self.yaw = psi if self.yaw is None else self.yaw + wrap_angle(psi - self.yaw)
-        return self.yaw
+        self.yaw_samples.append(self.yaw)
+        window = max(1, round(1.0 / (frequency * dt))) if frequency > 0.0 else 1
+        while len(self.yaw_samples) > window:
+            self.yaw_samples.popleft()
+        return sum(self.yaw_samples) / len(self.yaw_samples)
 
     def update(self, t: float, dt: float, eta: np.ndarray, nu: np.ndarray, frequency: float,
                undulation_angle: float, bias: float, eta_ref: np.ndarray) -> ControlOutput:
         """Commands at time t [s] for a sample period dt [s]."""
         s = self.settings
-        yaw = self._unwrap(eta[5])
+        yaw = self._heading(eta[5], frequency, dt)
         error = eta_ref - eta
         error[3:] = [wrap_angle(e) for e in error[3:]]
+        heading_error = wrap_angle(eta_ref[5] - yaw)
         tau = np.zeros(6)
         active = t >= s.maneuver_start_time - 1e-9
         if active and not self.started:
@@ -109,14 +127,16 @@ class Controller:
                 self.zigzag_sign = 1.0
             bias = self.zigzag_sign * s.zigzag_bias
         elif self.mode == 3:
-            self.heading_integral += error[5] * dt
-            command = s.heading_kp * error[5] + s.heading_ki * self.heading_integral - s.heading_kd * nu[5]
+            self.heading_integral += heading_error * dt
+            rate = (yaw - self.previous_heading) / dt if self.previous_heading is not None else 0.0
+            command = s.heading_kp * heading_error + s.heading_ki * self.heading_integral - s.heading_kd * rate
             bias = min(s.bias_limit, max(-s.bias_limit, command))
             if abs(command) > s.bias_limit:      # anti-windup: stop integrating in saturation
-                self.heading_integral -= error[5] * dt
+                self.heading_integral -= heading_error * dt
         elif self.mode == 4:
             tau = self._track(eta, nu, error, dt)
-        return ControlOutput(frequency, undulation_angle, bias, tau, error)
+        self.previous_heading = yaw
+        return ControlOutput(frequency, undulation_angle, bias, tau, error, yaw)
 
     def _track(self, eta: np.ndarray, nu: np.ndarray, error: np.ndarray, dt: float) -> np.ndarray:
         """6-DOF PID with restoring feed-forward (module docstring)."""

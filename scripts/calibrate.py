@@ -1,0 +1,50 @@
+"""Fit the model's one calibration coefficient: beta of the caudal fin's virtual mass.
+
+    python scripts/calibrate.py [--target 0.35] [--scenario forward]
+
+Runs the forward scenario (1 Hz, 42 deg, no current) through the co-simulation with
+beta set on the propulsion FMU and finds, by Brent's method, the beta at which the
+cycle-averaged surge speed equals the paper's 0.35 m/s (Fig. 22). Prints every
+evaluation and the fitted value, which is the default of
+`robofish.parameters.Thrust.virtual_mass_coefficient`.
+"""
+from __future__ import annotations
+
+import argparse
+
+from scipy.optimize import brentq
+
+from orchestrator.building import DEFAULT_BUILD_DIR, REPO, ensure_built
+from orchestrator.master import RunOptions, simulate
+from orchestrator.metrics import forward
+from orchestrator.scenario import Value, load_scenario
+from orchestrator.system import fish_system
+
+
+def surge_speed(beta: float, scenario) -> float:
+    """Cycle-averaged surge speed [m/s] of the forward run with virtual-mass coefficient beta."""
+    options = RunOptions(parameters={"propulsion.virtual_mass_coefficient": Value(beta, None, "calibration")})
+    result = simulate(fish_system(), scenario, DEFAULT_BUILD_DIR, options)
+    return forward(result.frame)["mean_surge_speed_m_s"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--target", type=float, default=0.35, help="mean surge speed to reach [m/s]")
+    parser.add_argument("--scenario", default="forward", help="scenario in scenarios/ (default forward)")
+    parser.add_argument("--bracket", type=float, nargs=2, default=(0.05, 0.5), help="beta search interval")
+    args = parser.parse_args()
+    ensure_built()
+    scenario = load_scenario(REPO / "scenarios" / f"{args.scenario}.csv")
+
+    def residual(beta: float) -> float:
+        u = surge_speed(beta, scenario)
+        print(f"beta = {beta:.6f}  mean surge speed = {u:.6f} m/s")
+        return u - args.target
+
+    beta = brentq(residual, *args.bracket, xtol=1e-5)
+    print(f"fitted virtual_mass_coefficient beta = {beta:.4f} (target {args.target} m/s)")
+
+
+if __name__ == "__main__":
+    main()
