@@ -6,13 +6,16 @@ and advances in `advance`. Parameter records from `robofish.parameters` register
 themselves with their units and ranges, so an FMU cannot drift from the library.
 
 Errors: a parameter out of its range is logged with its name and raised at
-exitInitializationMode (pythonfmu then returns fmi2Fatal); a state that turns NaN or
-infinite during a step is logged and the step returns fmi2Discard.
+exitInitializationMode (pythonfmu then returns fmi2Fatal); an invalid input, an
+arithmetic error or an output that turns NaN or infinite during a step is logged and
+the step returns fmi2Discard.
 """
 from __future__ import annotations
 
 import math
 from typing import Any, Iterable
+
+import numpy as np
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
@@ -89,11 +92,17 @@ class FishFmu(Fmi2Slave):
             raise
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self.advance(current_time, step_size)
+        t_end = current_time + step_size
+        try:
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                self.advance(current_time, step_size)
+        except (ArithmeticError, ValueError) as error:
+            self.log(f"{self.instance_name}: step to t = {t_end:g} s failed: {error} (state not finite)"
+                     if isinstance(error, ArithmeticError) else f"{self.instance_name}: {error}", Fmi2Status.error)
+            return False
         bad = [name for name, value in self.output_values() if not math.isfinite(value)]
         if bad:
-            self.log(f"{self.instance_name}: output {bad[0]} is not finite at t = {current_time + step_size:g} s",
-                     Fmi2Status.error)
+            self.log(f"{self.instance_name}: output {bad[0]} is not finite at t = {t_end:g} s", Fmi2Status.error)
             return False
         return True
 

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
-from .errors import UserError
+from .errors import RunError, UserError
 from .master import RunOptions, simulate
 from .metrics import compute
 from .rundir import prepare, versions, write_results, write_summary
@@ -65,8 +65,14 @@ def command_run(args: argparse.Namespace) -> int:
     if args.fmu_dir is None:
         ensure_built(fmu_dir)
     update, bar = _progress_bar(args.quiet, scenario.stop_time)
+    base = {"scenario": {"file": str(path), "name": scenario.name, "description": scenario.description,
+                         "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
+            "versions": versions()}
     try:
         result = simulate(fish_system(), scenario, fmu_dir, options, progress=update)
+    except RunError as error:           # failed before the first step: nothing to keep but the reason
+        write_summary(out_dir, {"status": "failed", "error": str(error), **base})
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -86,10 +92,8 @@ def command_run(args: argparse.Namespace) -> int:
         "coupling": result.coupling,
         "base_step_s": result.base_step,
         "steps_s": result.steps,
-        "scenario": {"file": str(path), "name": scenario.name, "description": scenario.description,
-                     "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
         "parameters": result.parameters,
-        "versions": versions(),
+        **base,
     }
     summary.update(compute(result.frame, scenario.metrics) if result.status == "ok" else {})
     write_summary(out_dir, summary)

@@ -278,7 +278,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             callbacks.logger = _logger(inst.messages)
             callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            inst.slave.instantiate(callbacks=callbacks, loggingOn=False)
+            inst.slave.instantiate(callbacks=callbacks, loggingOn=True)   # else errors are not logged
             inst.slave.setupExperiment(startTime=0.0, stopTime=stop_time)
             inst.slave.enterInitializationMode()
             inst.initialized = True
@@ -322,10 +322,11 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 if b.n_in:
                     slave.fmi2SetReal(slave.component, b.in_vr, b.n_in, b.in_val)
                 h = min(inst.ratio, n_ticks - k) * base
-                status_code = slave.fmi2DoStep(slave.component, t, h, 1)
+                try:
+                    slave.fmi2DoStep(slave.component, t, h, 1)     # fmpy raises on error, discard, fatal
+                except Exception as failure:
+                    raise RunError(_failure(inst, t, failure)) from None
                 do_steps += 1
-                if status_code != 0:
-                    raise RunError(_failure(inst, t, status_code))
                 slave.fmi2GetReal(slave.component, b.out_vr, b.n_out, b.out_val)
                 signal[inst.out_slice] = b.out_view
             if (k + 1) % out_ratio == 0 or k + 1 == n_ticks:
@@ -365,18 +366,21 @@ def _call(inst: _Instance, what: str, t: float, fn) -> None:
     try:
         fn()
     except Exception as error:
-        raise RunError(f"{inst.name}: {what} failed at t = {t:g} s: "
-                       f"{'; '.join(inst.messages[-3:]) or error}") from None
+        raise RunError(f"{inst.name}: {what} failed at t = {t:g} s: {_one_line(inst.messages) or error}") from None
 
 
-def _failure(inst: _Instance, t: float, code: int) -> str:
-    names = {1: "warning", 2: "discard", 3: "error", 4: "fatal"}
-    detail = "; ".join(inst.messages[-3:]) or "no message"
-    return f"{inst.name}: doStep at t = {t:g} s returned {names.get(code, code)}: {detail}"
+def _one_line(messages: list[str]) -> str:
+    """The last FMU messages folded into one line."""
+    return " ".join("; ".join(messages[-3:]).split())
+
+
+def _failure(inst: _Instance, t: float, failure: Exception) -> str:
+    detail = _one_line(inst.messages) or "no message"
+    return f"{inst.name}: doStep from t = {t:g} s failed ({failure}): {detail}"
 
 
 def _messages(instances: list[_Instance]) -> str:
-    return "; ".join(f"{i.name}: {m}" for i in instances for m in i.messages[-2:]) or "none"
+    return " ".join("; ".join(f"{i.name}: {m}" for i in instances for m in i.messages[-2:]).split()) or "none"
 
 
 def _shutdown(instances: list[_Instance]) -> None:

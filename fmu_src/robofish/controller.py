@@ -33,14 +33,14 @@ import numpy as np
 
 from .body import BodyModel
 from .kinematics import euler_rate_matrix, rotation_matrix, wrap_angle
-from .parameters import spec
+from .parameters import Checked, spec
 from .restoring import restoring_force
 
 MODES = {0: "open loop", 1: "turn", 2: "zig-zag", 3: "heading hold", 4: "track"}
 
 
 @dataclass(frozen=True)
-class ControllerSettings:
+class ControllerSettings(Checked):
     """Settings of the control laws (see the module docstring)."""
     maneuver_start_time: float = spec(5.0, "s", "time at which a turn or zig-zag starts", lo=0.0, lo_open=False)
     turn_bias: float = spec(math.radians(20.0), "rad", "bias of the turning circle (positive turns to starboard)",

@@ -73,8 +73,15 @@ def unflatten(cls: type, values: dict[str, float]) -> Any:
     return cls(**kwargs)
 
 
+class Checked:
+    """Base of the parameter records: every field is range-checked on construction."""
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
 @dataclass(frozen=True)
-class Water:
+class Water(Checked):
     """The water the fish swims in (fresh water at 20 degC by default)."""
     water_density: float = spec(998.2, "kg/m3", "water density", lo=0.0)
     kinematic_viscosity: float = spec(1.004e-6, "m2/s", "kinematic viscosity of water", lo=0.0)
@@ -82,7 +89,7 @@ class Water:
 
 
 @dataclass(frozen=True)
-class Fish:
+class Fish(Checked):
     """Geometry and mass of the fish: prolate-ellipsoid hull, tail links, fins."""
     nose_length: float = spec(0.07, "m", "length of the head from snout to gill line", lo=0.0)
     body_length: float = spec(0.23, "m", "hull length behind the nose; hull length 2a = nose + body", lo=0.0)
@@ -105,7 +112,7 @@ class Fish:
         1.17, "1", "normal drag coefficient of a fin (flat plate, Hoerner 1965 ch. 3)", lo=0.0, lo_open=False)
 
     def __post_init__(self) -> None:
-        check(self)
+        super().__post_init__()
         if self.body_radius >= self.semi_length:
             raise ValueError(
                 f"parameter body_radius ({self.body_radius:g} m) must be smaller than half the hull length "
@@ -138,7 +145,7 @@ class Fish:
 
 
 @dataclass(frozen=True)
-class Servo:
+class Servo(Checked):
     """Position servo at each tail joint (hobby-servo class: 60 deg in 0.12 s)."""
     servo_natural_frequency: float = spec(2 * math.pi * 8.0, "rad/s", "servo closed-loop natural frequency",
                                           lo=0.0)
@@ -149,7 +156,7 @@ class Servo:
 
 
 @dataclass(frozen=True)
-class Gait:
+class Gait(Checked):
     """Travelling body wave that shapes the joint commands (Videler & Hess 1984)."""
     wavelength_ratio: float = spec(0.95, "1", "body-wave length over total fish length (mackerel, Videler-Hess)",
                                    lo=0.0)
@@ -159,7 +166,7 @@ class Gait:
 
 
 @dataclass(frozen=True)
-class Thrust:
+class Thrust(Checked):
     """Lighthill elongated-body thrust at the caudal fin (Lighthill 1971).
 
     beta is fitted by scripts/calibrate.py on the co-simulation of scenarios/forward.csv
@@ -174,7 +181,7 @@ class Thrust:
 
 
 @dataclass(frozen=True)
-class InitialState:
+class InitialState(Checked):
     """Initial pose and velocity of the body (the paper starts at 1 m depth, at rest)."""
     x_0: float = spec(0.0, "m", "initial north position")
     y_0: float = spec(0.0, "m", "initial east position")
@@ -191,7 +198,7 @@ class InitialState:
 
 
 @dataclass(frozen=True)
-class Current:
+class Current(Checked):
     """Ocean current: speed and direction, plus a Gauss-Markov speed variation."""
     current_speed: float = spec(0.0, "m/s", "mean current speed", lo=0.0, lo_open=False)
     current_direction: float = spec(math.pi / 2, "rad", "direction the current flows toward, from north "

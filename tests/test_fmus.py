@@ -1,0 +1,116 @@
+"""The FMUs as another tool sees them: built into a temporary folder, validated by
+fmpy, run alone with their defaults, two instances side by side, bad parameters."""
+from __future__ import annotations
+
+import math
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from orchestrator.building import SCRIPTS, build_all, patch_model_description
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fmus")
+    return {fmu.name: fmu.path for fmu in build_all(out, force=True)}
+
+
+def test_build_makes_the_four_fmus_and_is_idempotent(fmus):
+    assert sorted(fmus) == sorted(SCRIPTS)
+    again = build_all(next(iter(fmus.values())).parent)
+    assert not any(fmu.rebuilt for fmu in again)
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_fmu_validates_without_messages(fmus, name):
+    assert validate_fmu(str(fmus[name])) == []
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_every_variable_has_a_unit_and_metadata_is_filled(fmus, name):
+    md = read_model_description(str(fmus[name]))
+    assert md.description and md.author and md.version and md.license
+    assert md.defaultExperiment is not None
+    for var in md.modelVariables:
+        assert var.description.endswith("]"), var.name
+        if var.type == "Real":
+            assert var.unit, var.name
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_fmu_runs_alone_with_its_defaults_and_stays_finite(fmus, name):
+    result = fmpy.simulate_fmu(str(fmus[name]), stop_time=10.0, step_size=0.01, output_interval=0.1)
+    assert len(result) == 101
+    for column in result.dtype.names:
+        assert np.isfinite(result[column]).all(), column
+
+
+def test_propulsion_alone_makes_thrust_with_its_default_gait(fmus):
+    result = fmpy.simulate_fmu(str(fmus["FishPropulsion"]), stop_time=4.0, step_size=0.01, output_interval=0.01,
+                               start_values={"u_r": 0.35})
+    assert result["X"][100:].mean() > 0.0
+    joint1 = result["theta_1"][100:]
+    assert math.degrees(joint1.max() - joint1.min()) > 20.0
+
+
+def _instance(fmu_path, name, start):
+    md = read_model_description(str(fmu_path))
+    unzip = extract(str(fmu_path))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=name)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    slave.setReal([vrs[k] for k in start], list(start.values()))
+    slave.exitInitializationMode()
+    return slave, vrs
+
+
+def test_two_body_instances_in_one_process_stay_independent(fmus):
+    fast, vrs = _instance(fmus["FishBody"], "fast", {"u_0": 0.5})
+    slow, _ = _instance(fmus["FishBody"], "slow", {"u_0": 0.1})
+    try:
+        for k in range(200):
+            fast.doStep(k * 0.01, 0.01)
+            slow.doStep(k * 0.01, 0.01)
+        x_fast, x_slow = fast.getReal([vrs["x"]])[0], slow.getReal([vrs["x"]])[0]
+    finally:
+        for s in (fast, slow):
+            s.terminate()
+            s.freeInstance()
+    alone = fmpy.simulate_fmu(str(fmus["FishBody"]), stop_time=2.0, step_size=0.01, output_interval=2.0,
+                              start_values={"u_0": 0.1})
+    assert x_fast > 2.0 * x_slow > 0.0
+    assert x_slow == pytest.approx(alone["x"][-1], rel=1e-12)
+
+
+@pytest.mark.parametrize("fmu, start, name", [("FishBody", {"body_radius": -0.01}, "body_radius"),
+                                              ("FishBody", {"body_radius": 0.2}, "body_radius"),
+                                              ("FishPropulsion", {"link_2_length": -0.02}, "link_2_length"),
+                                              ("FishBody", {"density": 0.0}, "density"),
+                                              ("FishController", {"mode": 9}, "mode"),
+                                              ("FishCurrent", {"gm_time_constant": 0.0}, "gm_time_constant")])
+def test_invalid_parameters_give_an_fmi_error_naming_the_parameter(fmus, fmu, start, name):
+    messages = []
+
+    def logger(env, instance, status, category, message):
+        messages.append(message.decode())
+
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        fmpy.simulate_fmu(str(fmus[fmu]), stop_time=1.0, start_values=start, logger=logger, debug_logging=True)
+    assert any(name in m for m in messages), messages
+
+
+def test_patch_adds_initial_unknowns_and_units():
+    xml = (b'<?xml version="1.0"?><fmiModelDescription fmiVersion="2.0"><CoSimulation modelIdentifier="A"/>'
+           b'<ModelVariables><ScalarVariable name="y" valueReference="0" causality="output" '
+           b'description="speed [m/s]"><Real/></ScalarVariable></ModelVariables>'
+           b'<ModelStructure><Outputs><Unknown index="1"/></Outputs></ModelStructure></fmiModelDescription>')
+    patched = patch_model_description(xml).decode()
+    assert '<InitialUnknowns>' in patched and '<Unit name="m/s"' in patched and 'unit="m/s"' in patched
