@@ -40,7 +40,7 @@ def _step_option(text: str) -> tuple[str, float]:
     return name.strip(), parse_number(value.strip(), "--step", name.strip())
 
 
-def _progress_bar(quiet: bool, stop_time: float):
+def _progress_bar(quiet: bool):
     """A tqdm progress callback on a terminal (shown after 2 s), else None."""
     if quiet or not sys.stderr.isatty():
         return None, None
@@ -48,8 +48,7 @@ def _progress_bar(quiet: bool, stop_time: float):
     bar = tqdm(total=100, unit="%", delay=2.0, desc="simulating", leave=False)
 
     def update(k: int, n: int) -> None:
-        bar.n = int(100 * k / n)
-        bar.refresh()
+        bar.update(int(100 * k / n) - bar.n)
     return update, bar
 
 
@@ -64,7 +63,7 @@ def command_run(args: argparse.Namespace) -> int:
     fmu_dir = Path(args.fmu_dir) if args.fmu_dir else DEFAULT_BUILD_DIR
     if args.fmu_dir is None:
         ensure_built(fmu_dir)
-    update, bar = _progress_bar(args.quiet, scenario.stop_time)
+    update, bar = _progress_bar(args.quiet)
     base = {"scenario": {"file": str(path), "name": scenario.name, "description": scenario.description,
                          "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
             "versions": versions()}
