@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from robofish.current import current_velocity, gauss_markov_step
+from robofish.current import gauss_markov_step
+from robofish.interface import CURRENT_OUTPUTS, SEED_DESCRIPTION, current_outputs
 from robofish.parameters import Current
 from robofish_fmi import FishFmu
 
@@ -15,28 +16,18 @@ class FishCurrent(FishFmu):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.record_parameters(Current)
-        self.integer_parameter("gm_seed", 0, "seed of the Gauss-Markov noise [1]")
-        self.outputs([("current_north", "current velocity, north [m/s]"),
-                      ("current_east", "current velocity, east [m/s]"),
-                      ("current_down", "current velocity, down [m/s]"),
-                      ("current_speed_now", "current speed at this instant [m/s]")])
+        self.declare([], CURRENT_OUTPUTS)
+        self.integer_parameter("gm_seed", 0, SEED_DESCRIPTION)
 
     def setup(self):
         self.settings = self.record(Current)
         self.rng = np.random.default_rng(int(self.gm_seed))
         self.deviation = 0.0
-        self.publish()
-
-    def publish(self):
-        s = self.settings
-        self.current_speed_now = max(0.0, s.current_speed + self.deviation)
-        self.current_north, self.current_east, self.current_down = current_velocity(
-            self.current_speed_now, s.current_direction, s.current_vertical_angle)
+        self.publish(current_outputs(self.settings, self.settings.current_speed))
 
     def advance(self, current_time, step_size):
         s = self.settings
         if s.gm_sigma > 0.0:
             self.deviation = gauss_markov_step(self.deviation, step_size, s.gm_time_constant, s.gm_sigma,
                                                self.rng.standard_normal())
-        self.publish()
+        self.publish(current_outputs(s, max(0.0, s.current_speed + self.deviation)))

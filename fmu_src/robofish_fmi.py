@@ -1,6 +1,6 @@
 """Shared FMI adapter for the four RoboFish FMUs (shipped inside each FMU).
 
-An FMU class lists its variables with `parameters`, `inputs` and `outputs`, builds
+An FMU class registers the variables that `robofish.interface` lists for it, builds
 its physics from the parameter values in `setup` (called at exitInitializationMode)
 and advances in `advance`. Parameter records from `robofish.parameters` register
 themselves with their units and ranges, so an FMU cannot drift from the library.
@@ -16,22 +16,14 @@ import math
 from typing import Any, Iterable
 
 import numpy as np
-
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+from robofish.interface import EXTRA_PARAMETERS, RECORDS
 from robofish.parameters import flatten, unflatten
 
 VERSION = "0.1.0"
-
-# SNAME names (paper Table I) shared by the FMUs: (name, description, unit).
-FORCES = [("X", "surge force", "N"), ("Y", "sway force", "N"), ("Z", "heave force", "N"),
-          ("K", "roll moment", "N m"), ("M", "pitch moment", "N m"), ("N", "yaw moment", "N m")]
-ETA = [("x", "north position", "m"), ("y", "east position", "m"), ("z", "depth (down)", "m"),
-       ("phi", "roll angle", "rad"), ("theta", "pitch angle", "rad"), ("psi", "yaw angle, (-pi, pi]", "rad")]
-NU = [("u", "surge velocity", "m/s"), ("v", "sway velocity", "m/s"), ("w", "heave velocity", "m/s"),
-      ("p", "roll rate", "rad/s"), ("q", "pitch rate", "rad/s"), ("r", "yaw rate", "rad/s")]
 
 
 class FishFmu(Fmi2Slave):
@@ -45,15 +37,23 @@ class FishFmu(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
-        self._records: list[type] = []
 
     # --- registration -------------------------------------------------------------
-    def record_parameters(self, *records: type) -> None:
-        """Register every field of the parameter records as a fixed parameter."""
-        for cls in records:
-            self._records.append(cls)
+    def declare(self, inputs: Iterable[tuple[str, float, str]], outputs: Iterable[tuple[str, str]]) -> None:
+        """Register this FMU's records and extra parameters, then `inputs` and `outputs`."""
+        kind = type(self).__name__
+        for cls in RECORDS[kind]:
             for name, value, meta in flatten(cls()):
                 self.parameter(name, value, f"{meta['doc']} [{meta['unit']}]")
+        for name, start, description in EXTRA_PARAMETERS[kind]:
+            self.parameter(name, start, description)
+        for name, start, description in inputs:
+            setattr(self, name, float(start))
+            self.register_variable(Real(name, causality=Fmi2Causality.input, description=description))
+        self.output_names = [name for name, _ in outputs]
+        for name, description in outputs:
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.output, description=description))
 
     def parameter(self, name: str, start: float, description: str) -> None:
         """A fixed Real parameter (set before initialisation)."""
@@ -67,21 +67,24 @@ class FishFmu(Fmi2Slave):
         self.register_variable(Integer(name, causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed, description=description))
 
-    def inputs(self, table: Iterable[tuple[str, float, str]]) -> None:
-        """Real inputs from rows (name, start, description with unit)."""
-        for name, start, description in table:
-            setattr(self, name, float(start))
-            self.register_variable(Real(name, causality=Fmi2Causality.input, description=description))
-
-    def outputs(self, table: Iterable[tuple[str, str]]) -> None:
-        """Real outputs from rows (name, description with unit), starting at 0."""
-        for name, description in table:
-            setattr(self, name, 0.0)
-            self.register_variable(Real(name, causality=Fmi2Causality.output, description=description))
-
     def record(self, cls: type) -> Any:
         """The parameter record of type `cls` built from the current parameter values."""
         return unflatten(cls, {name: getattr(self, name) for name, _, _ in flatten(cls())})
+
+    def values(self, names: Iterable[str]) -> np.ndarray:
+        """The current values of the variables `names`."""
+        return np.array([getattr(self, n) for n in names], dtype=float)
+
+    def publish(self, values: Iterable[float]) -> None:
+        """Set every output, in the order of `declare`."""
+        for name, value in zip(self.output_names, values):
+            setattr(self, name, value)
+
+    def check_positive(self, name: str) -> None:
+        """ValueError unless parameter `name` is a positive number of seconds."""
+        value = getattr(self, name)
+        if not value > 0.0:
+            raise ValueError(f"parameter {name} must be > 0 s, got {value!r}")
 
     # --- lifecycle ----------------------------------------------------------------
     def exit_initialization_mode(self) -> None:
@@ -100,15 +103,11 @@ class FishFmu(Fmi2Slave):
             self.log(f"{self.instance_name}: step to t = {t_end:g} s failed: {error} (state not finite)"
                      if isinstance(error, ArithmeticError) else f"{self.instance_name}: {error}", Fmi2Status.error)
             return False
-        bad = [name for name, value in self.output_values() if not math.isfinite(value)]
+        bad = [name for name in self.output_names if not math.isfinite(getattr(self, name))]
         if bad:
             self.log(f"{self.instance_name}: output {bad[0]} is not finite at t = {t_end:g} s", Fmi2Status.error)
             return False
         return True
-
-    def output_values(self) -> list[tuple[str, float]]:
-        """(name, value) of every output."""
-        return [(v.name, getattr(self, v.name)) for v in self.vars.values() if v.causality == Fmi2Causality.output]
 
     def setup(self) -> None:
         """Build the physics from the parameters (override); raise ValueError if invalid."""

@@ -3,11 +3,13 @@ and frozen parameter records with no FMI import. See MODEL.md for the equations.
 
 Modules: parameters (records and ranges), kinematics, rigid_body, added_mass, damping,
 restoring, current, body (6-DOF ODE), servo, tail, lighthill, propulsor (propulsion
-ODE), controller (guidance and control laws), integrators (RK4 used by the FMUs).
+ODE), controller (guidance and control laws), integrators (RK4 used by the FMUs),
+interface (the components' variables and output functions, shared by FMUs and the
+monolithic reference).
 
 Every submodule is imported here on purpose: several FMUs in one process share the
 first `robofish` loaded, and a host may delete that FMU's extracted folder (fmpy does
 after `simulate_fmu`), so nothing may be looked up on disk after the first import.
 """
-from . import (added_mass, body, controller, current, damping, integrators, kinematics, lighthill,  # noqa: F401
-               parameters, propulsor, restoring, rigid_body, servo, tail)
+from . import (added_mass, body, controller, current, damping, integrators, interface,  # noqa: F401
+               kinematics, lighthill, parameters, propulsor, restoring, rigid_body, servo, tail)

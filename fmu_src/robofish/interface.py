@@ -1,0 +1,103 @@
+"""The components' interfaces without FMI: variable names, start values, descriptions
+with units, the parameter records of each component, and the functions that compute
+each component's outputs. The FMU scripts register exactly these variables, and the
+monolithic reference solution fills the same result columns with the same functions.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .body import eta_of, relative_velocity
+from .controller import ControllerSettings, ControlOutput
+from .current import current_velocity
+from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
+from .propulsor import Propulsor
+
+# SNAME names (paper Table I): (name, description, unit)
+FORCES = [("X", "surge force", "N"), ("Y", "sway force", "N"), ("Z", "heave force", "N"),
+          ("K", "roll moment", "N m"), ("M", "pitch moment", "N m"), ("N", "yaw moment", "N m")]
+ETA = [("x", "north position", "m"), ("y", "east position", "m"), ("z", "depth (down)", "m"),
+       ("phi", "roll angle", "rad"), ("theta", "pitch angle", "rad"), ("psi", "yaw angle, (-pi, pi]", "rad")]
+NU = [("u", "surge velocity", "m/s"), ("v", "sway velocity", "m/s"), ("w", "heave velocity", "m/s"),
+      ("p", "roll rate", "rad/s"), ("q", "pitch rate", "rad/s"), ("r", "yaw rate", "rad/s")]
+PLANAR = " (zero: the tail moves in the body's x-y plane)"
+JOINTS = len(Fish().link_lengths)
+
+RECORDS = {"FishBody": (Fish, Water, InitialState), "FishPropulsion": (Fish, Water, Servo, Gait, Thrust),
+           "FishController": (ControllerSettings, Fish, Water), "FishCurrent": (Current,)}
+# Scalar parameters beyond the records: (name, start, description)
+EXTRA_PARAMETERS = {
+    "FishBody": [("max_substep", 0.005, "longest RK4 sub-step inside a communication step [s]")],
+    "FishPropulsion": [("max_substep", 0.002, "longest RK4 sub-step of the servo dynamics [s]")],
+    "FishController": [], "FishCurrent": []}
+MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track [1]"
+SEED_DESCRIPTION = "seed of the Gauss-Markov noise [1]"
+
+# Inputs: (name, start, description)
+BODY_INPUTS = ([(f"prop_{n}", 0.0, f"{d} from the propulsion [{u}]") for n, d, u in FORCES]
+               + [(f"ctrl_{n}", 0.0, f"{d} from the controller [{u}]") for n, d, u in FORCES]
+               + [(f"current_{c}", 0.0, f"current velocity, {c} [m/s]") for c in ("north", "east", "down")])
+PROPULSION_INPUTS = ([("frequency", 1.0, "tail-beat frequency [Hz]"),
+                      ("undulation_angle", math.radians(42.0),
+                       "undulation angle, centre line to tail tip at its largest excursion [rad]"),
+                      ("bias", 0.0, "tail centre-line bias, positive turns to starboard [rad]")]
+                     + [(f"{n}_r", 0.0, f"body {d} relative to the water [{u}]") for n, d, u in NU])
+CONTROLLER_INPUTS = ([(n, 0.0, f"measured {d} [{u}]") for n, d, u in ETA + NU]
+                     + [("frequency", 1.0, "commanded tail-beat frequency (passed through) [Hz]"),
+                        ("undulation_angle", math.radians(42.0), "commanded undulation angle (passed through) [rad]"),
+                        ("bias", 0.0, "commanded bias in open loop (passed through) [rad]")]
+                     + [(f"{n}_ref", 1.0 if n == "z" else 0.0, f"reference {d} for tracking and heading hold [{u}]")
+                        for n, d, u in ETA])
+
+# Outputs: (name, description)
+BODY_OUTPUTS = ([(n, f"{d} [{u}]") for n, d, u in ETA + NU]
+                + [(f"{n}_r", f"{d} relative to the water [{u}]") for n, d, u in NU]
+                + [("speed", "speed over ground [m/s]")])
+PROPULSION_OUTPUTS = ([(n, f"{d} on the body{PLANAR if n in 'ZKM' else ''} [{u}]") for n, d, u in FORCES]
+                      + [(f"theta_{j}", f"tail joint {j} angle, positive about body z [rad]")
+                         for j in range(1, JOINTS + 1)]
+                      + [("tip_x", "trailing edge x in the body frame [m]"),
+                         ("tip_y", "trailing edge y in the body frame [m]"),
+                         ("tip_vx", "trailing edge x velocity relative to the body [m/s]"),
+                         ("tip_vy", "trailing edge y velocity relative to the body [m/s]"),
+                         ("fin_angle", "caudal fin angle to the body centre line [rad]"),
+                         ("gait_phase", "gait phase, wrapped to [0, 2 pi) [rad]")])
+CONTROLLER_OUTPUTS = ([("tail_frequency", "tail-beat frequency to the propulsion [Hz]"),
+                       ("tail_undulation_angle", "undulation angle to the propulsion [rad]"),
+                       ("tail_bias", "tail bias to the propulsion [rad]")]
+                      + [(n, f"controller {d} on the body [{u}]") for n, d, u in FORCES]
+                      + [(f"e_{n}", f"tracking error of {d}, reference - measured [{u}]") for n, d, u in ETA]
+                      + [("heading", "yaw averaged over one tail-beat period, unwrapped [rad]")])
+CURRENT_OUTPUTS = [("current_north", "current velocity, north [m/s]"),
+                   ("current_east", "current velocity, east [m/s]"),
+                   ("current_down", "current velocity, down [m/s]"),
+                   ("current_speed_now", "current speed at this instant [m/s]")]
+
+
+def body_outputs(x: np.ndarray, current_ned: np.ndarray) -> list[float]:
+    """BODY_OUTPUTS of body state x in a current [SI]."""
+    nu = x[7:]
+    return [*map(float, eta_of(x)), *map(float, nu), *map(float, relative_velocity(x, current_ned)),
+            math.sqrt(float(nu[0] ** 2 + nu[1] ** 2 + nu[2] ** 2))]
+
+
+def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray) -> list[float]:
+    """PROPULSION_OUTPUTS of propulsion state z for the body velocity relative to the water."""
+    tail = model.tail_state(z, nu_r)
+    return [*map(float, tail.force), *map(float, z[1:1 + model.joints]), *tail.tip, *tail.tip_velocity,
+            tail.fin_angle, float(z[0] % (2.0 * math.pi))]
+
+
+def controller_outputs(out: ControlOutput) -> list[float]:
+    """CONTROLLER_OUTPUTS of one controller sample."""
+    return [out.frequency, out.undulation_angle, out.bias, *map(float, out.tau), *map(float, out.error),
+            out.heading]
+
+
+def current_outputs(settings: Current, speed_now: float) -> list[float]:
+    """CURRENT_OUTPUTS for the current's instantaneous speed [m/s]."""
+    velocity = current_velocity(speed_now, settings.current_direction, settings.current_vertical_angle)
+    return [*map(float, velocity), speed_now]
+
