@@ -2,7 +2,8 @@
 
     orchestrator run SCENARIO.csv [--out DIR] [--stop-time T] [--set inst.var=VALUE]...
                      [--step inst=DT]... [--coupling gauss-seidel|jacobi] [--fmu-dir DIR]
-                     [--no-plots] [--quiet] [--debug]
+                     [--monolithic] [--no-plots] [--quiet] [--debug]
+    orchestrator verify [SCENARIO ...] [--out DIR] [--stop-time T] [--fmu-dir DIR]
     orchestrator list
 
 User errors end in one line on stderr and exit 2; a run that fails exits 1 after
@@ -15,10 +16,13 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
+
 from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
 from .errors import RunError, UserError
 from .master import RunOptions, simulate
 from .metrics import compute
+from .monolithic import simulate_monolithic
 from .rundir import prepare, versions, write_results, write_summary
 from .scenario import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
 from .system import fish_system
@@ -59,16 +63,19 @@ def command_run(args: argparse.Namespace) -> int:
     options = RunOptions(stop_time=args.stop_time, coupling=args.coupling,
                          steps=dict(_step_option(s) for s in args.step),
                          parameters=dict(parse_assignment(s, "--set") for s in args.set))
-    out_dir = prepare(args.out or Path("runs") / scenario.name)
+    out_dir = prepare(args.out or Path("runs") / (scenario.name + ("_monolithic" if args.monolithic else "")))
     fmu_dir = Path(args.fmu_dir) if args.fmu_dir else DEFAULT_BUILD_DIR
-    if args.fmu_dir is None:
+    if args.fmu_dir is None and not args.monolithic:
         ensure_built(fmu_dir)
     update, bar = _progress_bar(args.quiet)
     base = {"scenario": {"file": str(path), "name": scenario.name, "description": scenario.description,
                          "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
             "versions": versions()}
     try:
-        result = simulate(fish_system(), scenario, fmu_dir, options, progress=update)
+        if args.monolithic:
+            result = simulate_monolithic(fish_system(), scenario, options)
+        else:
+            result = simulate(fish_system(), scenario, fmu_dir, options, progress=update)
     except RunError as error:           # failed before the first step: nothing to keep but the reason
         write_summary(out_dir, {"status": "failed", "error": str(error), **base})
         raise
@@ -118,6 +125,25 @@ def _report(summary: dict, out_dir: Path) -> None:
             print(f"  {key:32s} {shown}")
 
 
+def command_verify(args: argparse.Namespace) -> int:
+    from .verify import markdown, study, write_tables
+    fmu_dir = Path(args.fmu_dir) if args.fmu_dir else DEFAULT_BUILD_DIR
+    if args.fmu_dir is None:
+        ensure_built(fmu_dir)
+    out_dir = prepare(args.out)
+    options = RunOptions(stop_time=args.stop_time)
+    tables = []
+    for name in args.scenarios:
+        scenario = load_scenario(find_scenario(name, SCENARIO_DIR))
+        tables.append(study(fish_system(), scenario, fmu_dir, options,
+                            log=(lambda line: None) if args.quiet else print))
+    table = pd.concat(tables, ignore_index=True)
+    csv_path, md_path = write_tables(table, out_dir)
+    print(markdown(table))
+    print(f"written {csv_path} and {md_path}")
+    return 0
+
+
 def command_list(args: argparse.Namespace) -> int:
     for path in sorted(SCENARIO_DIR.glob("*.csv")):
         try:
@@ -143,10 +169,21 @@ def build_parser() -> argparse.ArgumentParser:
                      help="communication step of one FMU [s], e.g. propulsion=0.005")
     run.add_argument("--coupling", choices=COUPLINGS, help="coupling order (default: the scenario's)")
     run.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
+    run.add_argument("--monolithic", action="store_true",
+                     help="solve the scenario as one ODE with scipy (the reference solution), no FMUs")
     run.add_argument("--no-plots", action="store_true", help="write no figures")
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
     run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
     run.set_defaults(func=command_run)
+    verify = sub.add_parser("verify", help="co-simulation error against the monolithic reference, "
+                                           "at 1, 1/2 and 1/4 of the steps")
+    verify.add_argument("scenarios", nargs="*", default=["forward", "zigzag", "trajectory"],
+                        help="scenarios (default: forward zigzag trajectory)")
+    verify.add_argument("--out", type=Path, default=Path("runs") / "verify", help="folder for verify.csv/.md")
+    verify.add_argument("--stop-time", type=float, help="stop time [s] of every run, overrides the scenarios'")
+    verify.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
+    verify.add_argument("--quiet", action="store_true", help="print only the table")
+    verify.set_defaults(func=command_verify)
     listing = sub.add_parser("list", help="list the scenarios in scenarios/")
     listing.set_defaults(func=command_list)
     return parser

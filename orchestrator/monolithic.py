@@ -1,0 +1,195 @@
+"""Monolithic reference solution: the same scenario as one coupled ODE, no FMU involved.
+
+The body (13 states) and the propulsion (1 + 2N states) are one ODE, the tail force
+computed from the states at every evaluation (no coupling delay, no zero-order hold),
+integrated by scipy's `solve_ivp` (DOP853, rtol 1e-9, atol 1e-10) between sample
+instants. The controller is the same sampled law as in the co-simulation
+(robofish.controller.Controller at the controller's step, commands held between
+samples), and the current the same process at the current's step (the value of a
+step held over it). Physics, controller logic and output columns are those of the
+FMUs (robofish and robofish.interface): nothing is written twice.
+
+Differences from a co-simulation are therefore coupling errors only, with one
+exception by design: under Gauss-Seidel a slow current FMU computes ahead (its value
+for t + h is seen from t), while here the value of [t, t + h) is the one at t; with a
+constant current the two agree.
+"""
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+from scipy.integrate import solve_ivp
+
+from robofish import interface
+from robofish.body import body_model, initial_state, normalize, relative_velocity
+from robofish.controller import Controller, ControllerSettings
+from robofish.current import gauss_markov_step
+from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water, flatten, unflatten
+from robofish.propulsor import propulsor
+
+from .errors import RunError, UserError
+from .master import RunOptions, RunResult, _schedule, _ticks, resolve_parameters, resolve_steps
+from .scenario import Scenario
+from .system import System
+
+RTOL, ATOL = 1e-9, 1e-10
+UNIT = re.compile(r"\[([^\[\]]+)\]\s*$")
+
+INPUTS = {"FishBody": interface.BODY_INPUTS, "FishPropulsion": interface.PROPULSION_INPUTS,
+          "FishController": interface.CONTROLLER_INPUTS, "FishCurrent": []}
+OUTPUTS = {"FishBody": interface.BODY_OUTPUTS, "FishPropulsion": interface.PROPULSION_OUTPUTS,
+           "FishController": interface.CONTROLLER_OUTPUTS, "FishCurrent": interface.CURRENT_OUTPUTS}
+INTEGERS = {"FishController": [("mode", 0, interface.MODE_DESCRIPTION)],
+            "FishCurrent": [("gm_seed", 0, interface.SEED_DESCRIPTION)]}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """What the master needs to know of a variable, as a model description would say it."""
+    name: str
+    causality: str
+    type: str
+    unit: str | None
+    start: float | None
+    valueReference: int = 0
+
+
+def _unit(description: str) -> str | None:
+    match = UNIT.search(description)
+    return match.group(1).strip() if match else None
+
+
+def interface_variables(kind: str) -> dict[str, Variable]:
+    """The variables of component `kind`, from robofish.interface (as its FMU declares them)."""
+    rows = []
+    for cls in interface.RECORDS[kind]:
+        rows += [Variable(n, "parameter", "Real", m["unit"], v) for n, v, m in flatten(cls())]
+    rows += [Variable(n, "parameter", "Real", _unit(d), s) for n, s, d in interface.EXTRA_PARAMETERS[kind]]
+    rows += [Variable(n, "parameter", "Integer", "1", s) for n, s, d in INTEGERS.get(kind, [])]
+    rows += [Variable(n, "input", "Real", _unit(d), s) for n, s, d in INPUTS[kind]]
+    rows += [Variable(n, "output", "Real", _unit(d), None) for n, d in OUTPUTS[kind]]
+    return {v.name: v for v in rows}
+
+
+def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None) -> RunResult:
+    """Run `scenario` as one ODE; same result columns and RunResult as `master.simulate`."""
+    options = options or RunOptions()
+    stop_time = options.stop_time if options.stop_time is not None else scenario.stop_time
+    if not (math.isfinite(stop_time) and stop_time > 0.0):
+        raise UserError(f"stop time must be > 0 s, got {stop_time!r}")
+    steps, base = resolve_steps(system, scenario, options)
+    n_ticks = _ticks(stop_time, base, "stop time")
+    out_ratio = _ticks(options.output_interval or scenario.output_interval, base, "output interval")
+    kinds = {c.name: c.fmu for c in system.components}
+    instances = {name: SimpleNamespace(name=name, variables=interface_variables(kind)) for name, kind in kinds.items()}
+    by_kind = {kind: name for name, kind in kinds.items()}
+    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, system.driven_inputs())
+
+    def params(kind: str) -> dict[str, float]:
+        inst = instances[by_kind[kind]]
+        out = {n: v.start for n, v in inst.variables.items() if v.causality in ("parameter", "input")}
+        return {**out, **values[inst.name]}
+
+    try:
+        p_body, p_prop, p_ctrl, p_cur = (params(k) for k in ("FishBody", "FishPropulsion", "FishController",
+                                                              "FishCurrent"))
+        body = body_model(unflatten(Fish, p_body), unflatten(Water, p_body))
+        prop = propulsor(unflatten(Fish, p_prop), unflatten(Water, p_prop), unflatten(Servo, p_prop),
+                         unflatten(Gait, p_prop), unflatten(Thrust, p_prop))
+        law = Controller(int(p_ctrl["mode"]), unflatten(ControllerSettings, p_ctrl),
+                         body_model(unflatten(Fish, p_ctrl), unflatten(Water, p_ctrl)))
+        current = unflatten(Current, p_cur)
+        init = unflatten(InitialState, p_body)
+    except ValueError as error:
+        raise RunError(f"monolithic: {error}") from None
+
+    ctrl_name, cur_name = by_kind["FishController"], by_kind["FishCurrent"]
+    r_ctrl, r_cur = (int(round(steps[n] / base)) for n in (ctrl_name, cur_name))
+    ctrl_vars = instances[ctrl_name].variables
+    n_samples = math.ceil(n_ticks / r_ctrl)
+    schedules = {}
+    for series in scenario.series:
+        inst_name, _, var_name = series.target.partition(".")
+        if inst_name != ctrl_name:
+            raise UserError(f"{series.origin}: the monolithic model takes time series on {ctrl_name} inputs only, "
+                            f"not {series.target}")
+        var = ctrl_vars.get(var_name)
+        if var is None or var.causality != "input":
+            raise UserError(f"{series.origin}: {series.target} is not an input of {ctrl_name}")
+        schedules[var_name] = _schedule(series, var, steps[ctrl_name], n_samples)
+
+    def command(name: str, j: int) -> float:
+        return float(schedules[name][j]) if name in schedules else float(p_ctrl[name])
+
+    rng = np.random.default_rng(int(p_cur["gm_seed"]))
+    deviation, speed_now = 0.0, current.current_speed
+    state = np.concatenate((initial_state(np.array(
+        [init.x_0, init.y_0, init.z_0, init.phi_0, init.theta_0, init.psi_0]),
+        np.array([init.u_0, init.v_0, init.w_0, init.p_0, init.q_0, init.r_0])), prop.initial_state()))
+    columns = [f"{c.name}.{n}" for c in system.components for n, _ in OUTPUTS[c.fmu]]
+    units = {"time": "s", **{f"{c.name}.{n}": _unit(d) or "1" for c in system.components
+                             for n, d in OUTPUTS[c.fmu]}}
+    cur_out = interface.current_outputs(current, speed_now)
+    ctrl_out = ([p_ctrl["frequency"], p_ctrl["undulation_angle"], 0.0] + [0.0] * 12 + [init.psi_0])
+    commands = (p_ctrl["frequency"], p_ctrl["undulation_angle"], p_ctrl["bias"], np.zeros(6))
+
+    def row(y: np.ndarray) -> list[float]:
+        vc = np.array(cur_out[:3])
+        nu_r = relative_velocity(y[:13], vc)
+        outputs = {cur_name: cur_out, ctrl_name: ctrl_out,
+                   by_kind["FishPropulsion"]: interface.propulsion_outputs(prop, y[13:], nu_r),
+                   by_kind["FishBody"]: interface.body_outputs(y[:13], vc)}
+        return [v for c in system.components for v in outputs[c.name]]
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        vc = np.array(cur_out[:3])
+        xb = y[:13]
+        frequency, angle, bias, tau_ctrl = commands
+        tau = prop.tail_state(y[13:], relative_velocity(xb, vc)).force + tau_ctrl
+        return np.concatenate((body.derivative(xb, tau, vc), prop.derivative(y[13:], frequency, angle, bias)))
+
+    events = sorted({k for k in range(0, n_ticks, r_ctrl)} | {k for k in range(0, n_ticks, r_cur)} | {n_ticks})
+    rows, times = [row(state)], [0]
+    start, status, error = time.perf_counter(), "ok", None
+    try:
+        for k_a, k_b in zip(events[:-1], events[1:]):
+            if k_a % r_cur == 0 and k_a > 0 and current.gm_sigma > 0.0:
+                deviation = gauss_markov_step(deviation, steps[cur_name], current.gm_time_constant,
+                                              current.gm_sigma, rng.standard_normal())
+                speed_now = max(0.0, current.current_speed + deviation)
+                cur_out = interface.current_outputs(current, speed_now)
+            if k_a % r_ctrl == 0:
+                j = k_a // r_ctrl
+                eta, nu = interface.body_outputs(state[:13], np.array(cur_out[:3]))[:6], state[7:13]
+                out = law.update(k_a * base, steps[ctrl_name], np.array(eta), nu, command("frequency", j),
+                                 command("undulation_angle", j), command("bias", j),
+                                 np.array([command(f"{n}_ref", j) for n, _, _ in interface.ETA]))
+                ctrl_out = interface.controller_outputs(out)
+                commands = (out.frequency, out.undulation_angle, out.bias, out.tau)
+            marks = [k for k in range(k_a + 1, k_b) if k % out_ratio == 0]
+            solution = solve_ivp(rhs, (k_a * base, k_b * base), state, method="DOP853", rtol=RTOL, atol=ATOL,
+                                 t_eval=[k * base for k in marks] + [k_b * base])   # the end is always the last
+            if not solution.success or not np.isfinite(solution.y).all():
+                raise RunError(f"monolithic: integration failed at t = {k_a * base:g} s: {solution.message}")
+            if k_b % out_ratio == 0 or k_b == n_ticks:
+                marks.append(k_b)
+            for k, y in zip(marks, solution.y.T):
+                rows.append(row(y))
+                times.append(k)
+            state = np.concatenate((normalize(solution.y[:13, -1]), prop.project(solution.y[13:, -1])))
+    except RunError as failure:
+        status, error = "failed", str(failure)
+    except KeyboardInterrupt:
+        status, error = "interrupted", "interrupted by the user (Ctrl-C)"
+    frame = pd.DataFrame(rows, columns=columns)
+    frame.insert(0, "time", np.array(times) * base)
+    parameters = {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
+    return RunResult(frame=frame, units=units, status=status, error=error, steps=steps, base_step=base,
+                     coupling="monolithic", stop_time=stop_time, load_time_s=0.0,
+                     simulation_time_s=time.perf_counter() - start, do_steps=0, parameters=parameters)

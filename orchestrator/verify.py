@@ -1,0 +1,97 @@
+"""Convergence study: co-simulation error against the monolithic reference.
+
+For each scenario the monolithic solution (monolithic.py, rtol 1e-9) is the reference;
+the co-simulation runs at the default communication steps and at 1/2 and 1/4 of them,
+with Gauss-Seidel and with Jacobi coupling. The steps scaled are those of the
+current, the propulsion and the body; the controller's sample time is part of the
+control law (the reference samples at it too) and stays as it is.
+
+Errors per run, on the common output grid: position |p - p_ref| [m], yaw (unwrapped)
+[deg] and surge speed [m/s], each as max and RMS, and the relative error of the
+cycle-averaged surge speed. The observed order between step h and h/2 is
+log2(e(h) / e(h/2)) of the max position and yaw errors.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .master import RunOptions, simulate
+from .metrics import forward
+from .monolithic import simulate_monolithic
+from .scenario import Scenario
+from .system import System
+
+FACTORS = (1, 2, 4)
+SCALED = ("current", "propulsion", "body")
+COUPLINGS = ("gauss-seidel", "jacobi")
+
+
+def errors(run: pd.DataFrame, reference: pd.DataFrame) -> dict[str, float]:
+    """Max and RMS errors of position, yaw and surge speed of `run` against `reference`."""
+    if not np.array_equal(run["time"].to_numpy(), reference["time"].to_numpy()):
+        raise ValueError("the run and the reference have different time grids")
+    position = np.linalg.norm(run[["body.x", "body.y", "body.z"]].to_numpy()
+                              - reference[["body.x", "body.y", "body.z"]].to_numpy(), axis=1)
+    yaw = np.degrees(np.abs(np.unwrap(run["body.psi"].to_numpy()) - np.unwrap(reference["body.psi"].to_numpy())))
+    surge = np.abs(run["body.u"].to_numpy() - reference["body.u"].to_numpy())
+    rms = lambda e: float(np.sqrt(np.mean(e * e)))  # noqa: E731
+    u_run, u_ref = forward(run)["mean_surge_speed_m_s"], forward(reference)["mean_surge_speed_m_s"]
+    return {"position_max_m": float(position.max()), "position_rms_m": rms(position),
+            "yaw_max_deg": float(yaw.max()), "yaw_rms_deg": rms(yaw),
+            "surge_max_m_s": float(surge.max()), "surge_rms_m_s": rms(surge),
+            "mean_surge_speed_rel": abs(u_run - u_ref) / abs(u_ref) if u_ref else float("nan")}
+
+
+def _order(coarse: float, fine: float) -> float:
+    return math.log2(coarse / fine) if coarse > 0 and fine > 0 else float("nan")
+
+
+def study(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions,
+          factors=FACTORS, couplings=COUPLINGS, log=print) -> pd.DataFrame:
+    """The error table of one scenario (one row per coupling and step factor)."""
+    reference = simulate_monolithic(system, scenario, options)
+    if reference.status != "ok":
+        raise RuntimeError(f"{scenario.name}: monolithic reference {reference.status}: {reference.error}")
+    rows = []
+    for coupling in couplings:
+        previous = None
+        for factor in factors:
+            base_steps = {c.name: c.step for c in system.components}
+            base_steps.update({k: v.value for k, v in scenario.steps.items()})
+            base_steps.update(options.steps)
+            steps = {n: (h / factor if n in SCALED else h) for n, h in base_steps.items()}
+            run = simulate(system, scenario, fmu_dir, RunOptions(
+                stop_time=options.stop_time, steps=steps, parameters=options.parameters, coupling=coupling,
+                output_interval=options.output_interval))
+            if run.status != "ok":
+                raise RuntimeError(f"{scenario.name}: co-simulation {run.status}: {run.error}")
+            row = {"scenario": scenario.name, "coupling": coupling, "step_factor": f"1/{factor}",
+                   "steps_s": " ".join(f"{n}={steps[n]:g}" for n in SCALED),
+                   **errors(run.frame, reference.frame), "simulation_time_s": run.simulation_time_s}
+            row["order_position"] = _order(previous["position_max_m"], row["position_max_m"]) if previous else None
+            row["order_yaw"] = _order(previous["yaw_max_deg"], row["yaw_max_deg"]) if previous else None
+            log(f"{scenario.name:12s} {coupling:12s} 1/{factor}: position max {row['position_max_m']:.3g} m, "
+                f"yaw max {row['yaw_max_deg']:.3g} deg, mean surge {row['mean_surge_speed_rel']:.2%}")
+            rows.append(row)
+            previous = row
+    return pd.DataFrame(rows)
+
+
+def write_tables(table: pd.DataFrame, out_dir: Path) -> tuple[Path, Path]:
+    """verify.csv and verify.md in `out_dir`."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csv_path, md_path = out_dir / "verify.csv", out_dir / "verify.md"
+    table.to_csv(csv_path, index=False, float_format="%.6g")
+    md_path.write_text(markdown(table) + "\n")
+    return csv_path, md_path
+
+
+def markdown(table: pd.DataFrame) -> str:
+    """The error table as Markdown, numbers to 3 significant digits."""
+    shown = table.drop(columns=["simulation_time_s"]).copy()
+    shown["mean_surge_speed_rel"] = [f"{v:.2%}" for v in shown["mean_surge_speed_rel"]]
+    return shown.to_markdown(index=False, floatfmt=".3g")
