@@ -3,10 +3,9 @@ from __future__ import annotations
 
 import math
 
-from robofish.integrators import integrate
 from robofish.interface import PROPULSION_INPUTS, PROPULSION_OUTPUTS, propulsion_outputs
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
-from robofish.propulsor import propulsor
+from robofish.propulsor import advance_with_mean_force, propulsor
 from robofish_fmi import FishFmu
 
 RELATIVE = [name for name, _, _ in PROPULSION_INPUTS[3:]]
@@ -28,6 +27,7 @@ class FishPropulsion(FishFmu):
         self.model = propulsor(self.record(Fish), self.record(Water), self.record(Servo), self.record(Gait),
                                self.record(Thrust))
         self.state = self.model.initial_state()
+        self.previous_nu_r, self.previous_step = self.values(RELATIVE), 0.0
         self.check_commands()
         self.publish(propulsion_outputs(self.model, self.state, self.values(RELATIVE)))
 
@@ -39,7 +39,9 @@ class FishPropulsion(FishFmu):
 
     def advance(self, current_time, step_size):
         self.check_commands()
-        f, angle, bias = self.frequency, self.undulation_angle, self.bias
-        self.state = integrate(lambda t, z: self.model.derivative(z, f, angle, bias), current_time, self.state,
-                               step_size, self.max_substep, self.model.project)
-        self.publish(propulsion_outputs(self.model, self.state, self.values(RELATIVE)))
+        nu_r = self.values(RELATIVE)
+        rate = (nu_r - self.previous_nu_r) / self.previous_step if self.previous_step else None
+        self.state, mean_force = advance_with_mean_force(self.model, self.state, step_size, self.max_substep,
+                                                         self.frequency, self.undulation_angle, self.bias, nu_r, rate)
+        self.previous_nu_r, self.previous_step = nu_r, step_size
+        self.publish(propulsion_outputs(self.model, self.state, nu_r, mean_force))

@@ -6,6 +6,9 @@ over minutes (0.1 s), the controller samples at 50 Hz (0.02 s), the tail and the
 body exchange forces and velocities at 100 Hz (0.01 s); inside, the servos take
 2 ms RK4 sub-steps and the body 5 ms ones. Gauss-Seidel order: current, controller,
 propulsion, body (each reads what the ones before it produced in the same step).
+The body takes the propulsion's force averaged over its last step (`X_step` ...), so
+it receives the tail's impulse over the step rather than a sample of an oscillating
+force: the coupling error of a held sample is first order in the step, and larger.
 """
 from __future__ import annotations
 
@@ -70,7 +73,7 @@ def fish_system() -> System:
         + _links("controller", "propulsion", [("tail_frequency", "frequency"),
                                               ("tail_undulation_angle", "undulation_angle"),
                                               ("tail_bias", "bias")])
-        + _links("propulsion", "body", [(n, f"prop_{n}") for n in SNAME_TAU])
+        + _links("propulsion", "body", [(f"{n}_step", f"prop_{n}") for n in SNAME_TAU])
         + _links("controller", "body", [(n, f"ctrl_{n}") for n in SNAME_TAU])
     )
     return System("robofish", components, tuple(connections))

@@ -8,8 +8,10 @@ control law (the reference samples at it too) and stays as it is.
 
 Errors per run, on the common output grid: position |p - p_ref| [m], yaw (unwrapped)
 [deg] and surge speed [m/s], each as max and RMS, and the relative error of the
-cycle-averaged surge speed. The observed order between step h and h/2 is
-log2(e(h) / e(h/2)) of the max position and yaw errors.
+cycle-averaged surge speed; for switched control laws also the time until the first
+switching mismatch and the max errors up to it (`matched_rows`). The observed order
+between step h and h/2 is log2(e(h) / e(h/2)) of the max position and yaw errors
+(up to the first mismatch).
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from .master import RunOptions, simulate
-from .metrics import forward
+from .metrics import BIAS, forward
 from .monolithic import simulate_monolithic
 from .scenario import Scenario
 from .system import System
@@ -32,7 +34,7 @@ COUPLINGS = ("gauss-seidel", "jacobi")
 
 def errors(run: pd.DataFrame, reference: pd.DataFrame) -> dict[str, float]:
     """Max and RMS errors of position, yaw and surge speed of `run` against `reference`."""
-    if not np.array_equal(run["time"].to_numpy(), reference["time"].to_numpy()):
+    if len(run) != len(reference) or not np.allclose(run["time"], reference["time"], rtol=0.0, atol=1e-9):
         raise ValueError("the run and the reference have different time grids")
     position = np.linalg.norm(run[["body.x", "body.y", "body.z"]].to_numpy()
                               - reference[["body.x", "body.y", "body.z"]].to_numpy(), axis=1)
@@ -40,10 +42,26 @@ def errors(run: pd.DataFrame, reference: pd.DataFrame) -> dict[str, float]:
     surge = np.abs(run["body.u"].to_numpy() - reference["body.u"].to_numpy())
     rms = lambda e: float(np.sqrt(np.mean(e * e)))  # noqa: E731
     u_run, u_ref = forward(run)["mean_surge_speed_m_s"], forward(reference)["mean_surge_speed_m_s"]
+    matched = matched_rows(run, reference)
     return {"position_max_m": float(position.max()), "position_rms_m": rms(position),
             "yaw_max_deg": float(yaw.max()), "yaw_rms_deg": rms(yaw),
             "surge_max_m_s": float(surge.max()), "surge_rms_m_s": rms(surge),
-            "mean_surge_speed_rel": abs(u_run - u_ref) / abs(u_ref) if u_ref else float("nan")}
+            "mean_surge_speed_rel": abs(u_run - u_ref) / abs(u_ref) if u_ref else float("nan"),
+            "matched_until_s": float(run["time"].iloc[matched - 1]),
+            "position_max_matched_m": float(position[:matched].max()),
+            "yaw_max_matched_deg": float(yaw[:matched].max())}
+
+
+def matched_rows(run: pd.DataFrame, reference: pd.DataFrame) -> int:
+    """Rows before the first switching mismatch: where one run's bias has switched and the
+    other's has not (a difference over half the largest bias). A switched control law
+    (the zig-zag) samples its threshold at the controller's step; an error that moves a
+    crossing to the next sample sets the two solutions on time-shifted paths, after
+    which their difference measures that shift, not the coupling error."""
+    bias_run, bias_ref = run[BIAS].to_numpy(), reference[BIAS].to_numpy()
+    scale = np.abs(bias_ref).max()
+    apart = np.flatnonzero(np.abs(bias_run - bias_ref) > 0.5 * scale) if scale > 0 else []
+    return int(apart[0]) if len(apart) else len(run)
 
 
 def _order(coarse: float, fine: float) -> float:
@@ -72,10 +90,12 @@ def study(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions
             row = {"scenario": scenario.name, "coupling": coupling, "step_factor": f"1/{factor}",
                    "steps_s": " ".join(f"{n}={steps[n]:g}" for n in SCALED),
                    **errors(run.frame, reference.frame), "simulation_time_s": run.simulation_time_s}
-            row["order_position"] = _order(previous["position_max_m"], row["position_max_m"]) if previous else None
-            row["order_yaw"] = _order(previous["yaw_max_deg"], row["yaw_max_deg"]) if previous else None
+            row["order_position"] = (_order(previous["position_max_matched_m"], row["position_max_matched_m"])
+                                     if previous else None)
+            row["order_yaw"] = _order(previous["yaw_max_matched_deg"], row["yaw_max_matched_deg"]) if previous else None
             log(f"{scenario.name:12s} {coupling:12s} 1/{factor}: position max {row['position_max_m']:.3g} m, "
-                f"yaw max {row['yaw_max_deg']:.3g} deg, mean surge {row['mean_surge_speed_rel']:.2%}")
+                f"yaw max {row['yaw_max_deg']:.3g} deg, mean surge {row['mean_surge_speed_rel']:.2%}, "
+                f"matched until {row['matched_until_s']:g} s (yaw max {row['yaw_max_matched_deg']:.3g} deg)")
             rows.append(row)
             previous = row
     return pd.DataFrame(rows)

@@ -24,7 +24,7 @@ from robofish.restoring import restoring_force
 from robofish.rigid_body import (ellipsoid_inertia, ellipsoid_volume, rigid_body_coriolis,
                                  rigid_body_coriolis_matrix)
 from robofish.servo import servo_acceleration
-from robofish.tail import tail_points
+from robofish.tail import tail_points, tip_kinematics
 
 FISH, WATER = Fish(), Water()
 
@@ -87,7 +87,7 @@ def gvect(weight, buoyancy, z_b, phi, theta):
 @pytest.mark.parametrize("phi, theta, psi", [(0.3, -0.2, 1.0), (-1.0, 0.7, -2.5), (0.0, 0.0, 0.0)])
 def test_restoring_vector_matches_gvect(phi, theta, psi):
     weight, buoyancy, h = 12.5, 12.3, 0.005
-    g = restoring_force(rotation_matrix(phi, theta, psi), weight, buoyancy, h)
+    g = restoring_force(rotation_matrix(phi, theta, psi)[2], weight, buoyancy, h)
     assert_allclose(g, gvect(weight, buoyancy, -h, phi, theta), atol=1e-14)
 
 
@@ -175,12 +175,25 @@ def test_joint_commands_give_the_commanded_undulation_angle_at_the_tip(angle_deg
     root = -FISH.semi_length
     angles = []
     for phase in np.linspace(0, 2 * math.pi, 2000, endpoint=False):
-        theta = model.shape.commands(phase, math.radians(angle_deg), 0.0)
+        theta = np.array(model.shape.commands(phase, math.radians(angle_deg), 0.0))
         tip = tip_by_complex_chain(theta, FISH.link_lengths, FISH.fin_chord, root)
         angles.append(math.atan2(abs(tip.imag), root - tip.real))
         x, y = tail_points(theta, model.links, FISH.fin_chord, root)
         assert_allclose((x[-1], y[-1]), (tip.real, tip.imag), atol=1e-15)
     assert abs(math.degrees(max(angles)) - angle_deg) < 0.1
+
+
+def test_tip_velocity_is_the_time_derivative_of_the_tip_position():
+    """tip_kinematics' velocity against central differences of tail_points."""
+    rng = np.random.default_rng(3)
+    theta, rate, h = rng.normal(0, 0.4, 4), rng.normal(0, 2.0, 4), 1e-6
+    x, y, vx, vy, fin = tip_kinematics(theta, rate, FISH.link_lengths, FISH.fin_chord, -FISH.semi_length)
+    plus = tail_points(theta + h * rate, np.asarray(FISH.link_lengths), FISH.fin_chord, -FISH.semi_length)
+    minus = tail_points(theta - h * rate, np.asarray(FISH.link_lengths), FISH.fin_chord, -FISH.semi_length)
+    assert_allclose((vx, vy), ((plus[0][-1] - minus[0][-1]) / (2 * h), (plus[1][-1] - minus[1][-1]) / (2 * h)),
+                    rtol=1e-7)
+    here = tail_points(theta, np.asarray(FISH.link_lengths), FISH.fin_chord, -FISH.semi_length)
+    assert_allclose((x, y, fin), (here[0][-1], here[1][-1], theta.sum()), atol=1e-15)
 
 
 def test_lighthill_cycle_mean_matches_small_amplitude_thrust():
@@ -211,7 +224,7 @@ def test_servo_respects_rate_and_angle_limits():
     theta, rate = np.zeros(1), np.zeros(1)
     dt, peak = 1e-4, 0.0
     for _ in range(5000):
-        acc = servo_acceleration(theta, rate, np.array([math.radians(80)]), servo)
+        acc = np.array(servo_acceleration(theta, rate, np.array([math.radians(80)]), servo))
         rate = np.clip(rate + dt * acc, -servo.servo_max_rate, servo.servo_max_rate)
         theta = theta + dt * rate
         peak = max(peak, abs(rate[0]))
@@ -224,7 +237,7 @@ def test_drag_opposes_motion_in_every_degree_of_freedom():
     for i in range(6):
         nu = np.zeros(6)
         nu[i] = 0.2
-        force = drag.force(nu)
+        force = np.array(drag.force(nu))
         assert force[i] < 0
         assert_allclose(drag.force(-nu), -force, atol=1e-15)
 

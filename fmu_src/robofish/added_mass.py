@@ -54,8 +54,12 @@ def added_mass_coriolis_matrix(ma: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
     ], dtype=float)
 
 
-def added_mass_coriolis(ma: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
+def added_mass_coriolis(ma, nu_r) -> list[float]:
     """C_A(nu_r) nu_r = [w x (A11 v), v x (A11 v) + w x (A22 w)] [N, N m] (Fossen eq. 6.43 times nu_r)."""
-    lin = ma[:3] * nu_r[:3]
-    ang = ma[3:] * nu_r[3:]
-    return np.concatenate((cross(nu_r[3:], lin), cross(nu_r[:3], lin) + cross(nu_r[3:], ang)))
+    u, v, w, p, q, r = nu_r
+    a1, a2, a3, a4, a5, a6 = ma
+    lin = (a1 * u, a2 * v, a3 * w)
+    f = cross((p, q, r), lin)
+    m1 = cross((u, v, w), lin)
+    m2 = cross((p, q, r), (a4 * p, a5 * q, a6 * r))
+    return [*f, m1[0] + m2[0], m1[1] + m2[1], m1[2] + m2[2]]

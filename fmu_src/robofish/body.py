@@ -20,7 +20,8 @@ import numpy as np
 from .added_mass import added_mass, added_mass_coriolis
 from .current import body_current
 from .damping import DragModel, drag_model
-from .kinematics import cross, euler_from_rotation, quaternion_from_euler, quaternion_rate, quaternion_rotation
+from .kinematics import (cross, euler_from_rotation, quaternion_from_euler, quaternion_rate, quaternion_rotation,
+                         rotation_entries)
 from .parameters import Fish, Water
 from .restoring import restoring_force
 from .rigid_body import ellipsoid_inertia, rigid_body_coriolis, rigid_body_mass
@@ -40,20 +41,34 @@ class BodyModel:
     drag: DragModel
     weight: float
     buoyancy: float
+    inertia_list: tuple[float, ...] = ()     # the arrays above as floats, for the derivative
+    m_added_list: tuple[float, ...] = ()
+    m_total_list: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("inertia", "m_added", "m_total"):
+            object.__setattr__(self, f"{name}_list", tuple(float(v) for v in getattr(self, name)))
 
     def derivative(self, x: np.ndarray, tau: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
-        """x_dot for state x, body force tau [N, N m] and NED current [m/s]."""
-        q = x[3:7]
-        nu = x[7:]
-        rot = quaternion_rotation(q)
-        nu_c = body_current(rot, current_ned)
-        nu_r = nu - nu_c
-        nu_c_dot = np.concatenate((-cross(nu[3:], nu_c[:3]), np.zeros(3)))
-        rhs = (tau - rigid_body_coriolis(self.mass, self.inertia, nu)
-               - added_mass_coriolis(self.m_added, nu_r) + self.drag.force(nu_r)
-               + self.m_added * nu_c_dot
-               - restoring_force(rot, self.weight, self.buoyancy, self.fish.cb_height))
-        return np.concatenate((rot @ nu[:3], quaternion_rate(q, nu[3:]), rhs / self.m_total))
+        """x_dot for state x, body force tau [N, N m] and NED current [m/s].
+
+        Plain float arithmetic on the 13 states (numpy on 3-vectors costs more than it
+        saves); the drag's strip sums stay vectorised."""
+        _, _, _, e0, e1, e2, e3, u, v, w, p, q, r = x.tolist()
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(e0, e1, e2, e3)
+        cn, ce, cd = (float(c) for c in current_ned)
+        uc, vc, wc = r00 * cn + r10 * ce + r20 * cd, r01 * cn + r11 * ce + r21 * cd, r02 * cn + r12 * ce + r22 * cd
+        nu_r = (u - uc, v - vc, w - wc, p, q, r)
+        nu_c_dot = cross((uc, vc, wc), (p, q, r))            # -w x v_c = v_c x w
+        c_rb = rigid_body_coriolis(self.mass, self.inertia_list, (u, v, w, p, q, r))
+        c_a = added_mass_coriolis(self.m_added_list, nu_r)
+        damping = self.drag.force(nu_r)
+        g = restoring_force((r20, r21, r22), self.weight, self.buoyancy, self.fish.cb_height)
+        ma, mt = self.m_added_list, self.m_total_list
+        nu_dot = [(float(tau[i]) - c_rb[i] - c_a[i] + float(damping[i]) - g[i]
+                   + (ma[i] * nu_c_dot[i] if i < 3 else 0.0)) / mt[i] for i in range(6)]
+        return np.array([r00 * u + r01 * v + r02 * w, r10 * u + r11 * v + r12 * w, r20 * u + r21 * v + r22 * w,
+                         *quaternion_rate((e0, e1, e2, e3), (p, q, r)), *nu_dot])
 
     def kinetic_energy(self, nu: np.ndarray) -> float:
         """1/2 nu^T (M_RB + M_A) nu [J], conserved by the Coriolis terms."""

@@ -146,6 +146,6 @@ class Controller:
         j_t[3:, 3:] = euler_rate_matrix(phi, theta).T
         limit = self.settings.track_integral_limit
         self.integral = np.clip(self.integral + self.ki * error * dt, -limit, limit)
-        g_hat = restoring_force(rotation_matrix(phi, theta, psi), self.model.weight, self.model.buoyancy,
-                                self.model.fish.cb_height)
+        g_hat = np.array(restoring_force(rotation_matrix(phi, theta, psi)[2], self.model.weight,
+                                         self.model.buoyancy, self.model.fish.cb_height))
         return g_hat + j_t @ (self.kp * error + self.integral) - self.kd * nu

@@ -45,22 +45,31 @@ class DragModel:
     heave_x: np.ndarray
     heave_cda: np.ndarray
     roll: float                 # K = -roll p|p| [N m s2]
+    stations: tuple = ()        # ((x, cda) of sway, (x, cda) of heave) as floats
 
-    def force(self, nu_r: np.ndarray) -> np.ndarray:
-        """Damping force D(nu_r) nu_r moved to the right-hand side: -D nu_r [N, N m]."""
-        u, v, w, p, q, r = nu_r
-        v_loc = v + self.sway_x * r
-        dy = -0.5 * self.rho * self.sway_cda * v_loc * np.abs(v_loc)
-        w_loc = w - self.heave_x * q
-        dz = -0.5 * self.rho * self.heave_cda * w_loc * np.abs(w_loc)
-        return np.array([
-            -self.axial * math.sqrt(abs(u)) * u,
-            dy.sum(),
-            dz.sum(),
-            -self.roll * p * abs(p),
-            -(self.heave_x * dz).sum(),
-            (self.sway_x * dy).sum(),
-        ])
+    def __post_init__(self) -> None:
+        pairs = lambda xs, cs: tuple((float(x), float(c)) for x, c in zip(xs, cs))  # noqa: E731
+        object.__setattr__(self, "stations", (pairs(self.sway_x, self.sway_cda), pairs(self.heave_x, self.heave_cda)))
+
+    def force(self, nu_r) -> list[float]:
+        """Damping force D(nu_r) nu_r moved to the right-hand side: -D nu_r [N, N m].
+
+        Plain float loops over the stations (faster than numpy on 18 entries)."""
+        u, v, w, p, q, r = (float(c) for c in nu_r)
+        half_rho = 0.5 * self.rho
+        sway, heave = self.stations
+        y = n = z = m = 0.0
+        for x, cda in sway:
+            local = v + x * r
+            dy = -half_rho * cda * local * abs(local)
+            y += dy
+            n += x * dy
+        for x, cda in heave:
+            local = w - x * q
+            dz = -half_rho * cda * local * abs(local)
+            z += dz
+            m -= x * dz
+        return [-self.axial * math.sqrt(abs(u)) * u, y, z, -self.roll * p * abs(p), m, n]
 
 
 def drag_model(fish: Fish, water: Water) -> DragModel:

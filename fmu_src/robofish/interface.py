@@ -63,7 +63,9 @@ PROPULSION_OUTPUTS = ([(n, f"{d} on the body{PLANAR if n in 'ZKM' else ''} [{u}]
                          ("tip_vx", "trailing edge x velocity relative to the body [m/s]"),
                          ("tip_vy", "trailing edge y velocity relative to the body [m/s]"),
                          ("fin_angle", "caudal fin angle to the body centre line [rad]"),
-                         ("gait_phase", "gait phase, wrapped to [0, 2 pi) [rad]")])
+                         ("gait_phase", "gait phase, wrapped to [0, 2 pi) [rad]")]
+                      + [(f"{n}_step", f"{d} on the body, mean over the last communication step [{u}]")
+                         for n, d, u in FORCES])
 CONTROLLER_OUTPUTS = ([("tail_frequency", "tail-beat frequency to the propulsion [Hz]"),
                        ("tail_undulation_angle", "undulation angle to the propulsion [rad]"),
                        ("tail_bias", "tail bias to the propulsion [rad]")]
@@ -83,11 +85,14 @@ def body_outputs(x: np.ndarray, current_ned: np.ndarray) -> list[float]:
             math.sqrt(float(nu[0] ** 2 + nu[1] ** 2 + nu[2] ** 2))]
 
 
-def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray) -> list[float]:
-    """PROPULSION_OUTPUTS of propulsion state z for the body velocity relative to the water."""
+def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, mean_force: np.ndarray | None = None
+                       ) -> list[float]:
+    """PROPULSION_OUTPUTS of propulsion state z for the body velocity relative to the water;
+    `mean_force` is the force averaged over the last step (the instantaneous one if None)."""
     tail = model.tail_state(z, nu_r)
+    mean = tail.force if mean_force is None else mean_force
     return [*map(float, tail.force), *map(float, z[1:1 + model.joints]), *tail.tip, *tail.tip_velocity,
-            tail.fin_angle, float(z[0] % (2.0 * math.pi))]
+            tail.fin_angle, float(z[0] % (2.0 * math.pi)), *map(float, mean)]
 
 
 def controller_outputs(out: ControlOutput) -> list[float]:

@@ -21,11 +21,11 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors (plain arithmetic: np.cross costs ~20 us a call)."""
+def cross(a, b) -> list[float]:
+    """a x b of two 3-vectors as floats (np.cross costs ~20 us a call)."""
     a0, a1, a2 = a
     b0, b1, b2 = b
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    return [a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0]
 
 
 def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
@@ -73,26 +73,24 @@ def quaternion_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
     ])
 
 
+def rotation_entries(e0: float, e1: float, e2: float, e3: float) -> tuple[float, ...]:
+    """The nine entries of R_b^n(q), row by row, for a unit quaternion (Fossen eq. 2.72)."""
+    return (1 - 2 * (e2 * e2 + e3 * e3), 2 * (e1 * e2 - e3 * e0), 2 * (e1 * e3 + e2 * e0),
+            2 * (e1 * e2 + e3 * e0), 1 - 2 * (e1 * e1 + e3 * e3), 2 * (e2 * e3 - e1 * e0),
+            2 * (e1 * e3 - e2 * e0), 2 * (e2 * e3 + e1 * e0), 1 - 2 * (e1 * e1 + e2 * e2))
+
+
 def quaternion_rotation(q: np.ndarray) -> np.ndarray:
     """R_b^n(q) for a unit quaternion (Fossen eq. 2.72, Rquat)."""
-    e0, e1, e2, e3 = q
-    return np.array([
-        [1 - 2 * (e2 * e2 + e3 * e3), 2 * (e1 * e2 - e3 * e0), 2 * (e1 * e3 + e2 * e0)],
-        [2 * (e1 * e2 + e3 * e0), 1 - 2 * (e1 * e1 + e3 * e3), 2 * (e2 * e3 - e1 * e0)],
-        [2 * (e1 * e3 - e2 * e0), 2 * (e2 * e3 + e1 * e0), 1 - 2 * (e1 * e1 + e2 * e2)],
-    ])
+    return np.array(rotation_entries(*(float(v) for v in q))).reshape(3, 3)
 
 
-def quaternion_rate(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
+def quaternion_rate(q, omega) -> list[float]:
     """q_dot = T_q(q) omega for body rates omega = [p, q, r] (Fossen eq. 2.86)."""
     e0, e1, e2, e3 = q
     p, qq, r = omega
-    return 0.5 * np.array([
-        -e1 * p - e2 * qq - e3 * r,
-        e0 * p - e3 * qq + e2 * r,
-        e3 * p + e0 * qq - e1 * r,
-        -e2 * p + e1 * qq + e0 * r,
-    ])
+    return [0.5 * (-e1 * p - e2 * qq - e3 * r), 0.5 * (e0 * p - e3 * qq + e2 * r),
+            0.5 * (e3 * p + e0 * qq - e1 * r), 0.5 * (-e2 * p + e1 * qq + e0 * r)]
 
 
 def euler_from_rotation(rot: np.ndarray) -> tuple[float, float, float]:

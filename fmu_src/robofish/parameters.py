@@ -170,13 +170,13 @@ class Thrust(Checked):
     """Lighthill elongated-body thrust at the caudal fin (Lighthill 1971).
 
     beta is fitted by scripts/calibrate.py on the co-simulation of scenarios/forward.csv
-    (1 Hz, 42 deg -> 0.35 m/s, the paper's Fig. 22): beta = 0.0604. Lighthill's inviscid
+    (1 Hz, 42 deg -> 0.35 m/s, the paper's Fig. 22): beta = 0.0613. Lighthill's inviscid
     theory has beta near 1; the fit is 16 times lower because the model's drag is that
     of a rigid streamlined body, while a swimming fish's is several times larger
     (boundary-layer thinning, Lighthill 1971) and the tail links' own drag is not
     modelled. beta absorbs both; tests/test_calibration.py checks the fit holds."""
     virtual_mass_coefficient: float = spec(
-        0.0604, "1", "beta in m_v = pi/4 rho s^2 beta; the model's one calibration coefficient, fitted so that "
+        0.0613, "1", "beta in m_v = pi/4 rho s^2 beta; the model's one calibration coefficient, fitted so that "
         "1 Hz and 42 deg give 0.35 m/s (scripts/calibrate.py)", lo=0.0)
 
 

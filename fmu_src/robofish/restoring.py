@@ -8,15 +8,14 @@ Expanded with Euler angles it is Fossen's gvect, checked against it in the tests
 """
 from __future__ import annotations
 
-import numpy as np
-
 from .kinematics import cross
 
 
-def restoring_force(rot: np.ndarray, weight: float, buoyancy: float, cb_height: float) -> np.ndarray:
-    """g(eta) for body-to-NED rotation `rot`, W and B [N], CB height above the CG [m]."""
-    down_body = rot[2, :]          # R^T [0, 0, 1]: the NED down axis in body coordinates
-    f_g = weight * down_body
-    f_b = -buoyancy * down_body
-    r_b = np.array([0.0, 0.0, -cb_height])
-    return -np.concatenate((f_g + f_b, cross(r_b, f_b)))
+def restoring_force(down_body, weight: float, buoyancy: float, cb_height: float) -> list[float]:
+    """g(eta) [N, N m] for the NED down axis in body coordinates (R^T [0, 0, 1], the last
+    row of R), W and B [N] and the CB height above the CG [m]."""
+    dx, dy, dz = down_body
+    f_b = (-buoyancy * dx, -buoyancy * dy, -buoyancy * dz)
+    moment = cross((0.0, 0.0, -cb_height), f_b)
+    net = weight - buoyancy
+    return [-net * dx, -net * dy, -net * dz, -moment[0], -moment[1], -moment[2]]

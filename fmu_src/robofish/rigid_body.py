@@ -38,7 +38,9 @@ def rigid_body_coriolis_matrix(mass: float, inertia: np.ndarray, nu: np.ndarray)
     return c
 
 
-def rigid_body_coriolis(mass: float, inertia: np.ndarray, nu: np.ndarray) -> np.ndarray:
+def rigid_body_coriolis(mass: float, inertia, nu) -> list[float]:
     """C_RB(nu) nu = [m w x v, w x (I w)] [N, N m]; same product as the matrix above."""
-    v, w = nu[:3], nu[3:]
-    return np.concatenate((mass * cross(w, v), cross(w, inertia * w)))
+    u, v, w, p, q, r = nu
+    ix, iy, iz = inertia
+    lin = cross((p, q, r), (u, v, w))
+    return [mass * lin[0], mass * lin[1], mass * lin[2], *cross((p, q, r), (ix * p, iy * q, iz * r))]

@@ -19,6 +19,7 @@ starboard and turns the fish to starboard (yaw increasing), like a ship's rudder
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -43,14 +44,19 @@ def tail_points(theta: np.ndarray, links: np.ndarray, fin_chord: float, x0: floa
     return x, y
 
 
-def tip_velocity(theta: np.ndarray, rate: np.ndarray, links: np.ndarray, fin_chord: float) -> tuple[float, float]:
-    """Velocity of the fin's trailing edge relative to the body [m/s], from joint rates."""
-    th_abs = np.cumsum(theta)
-    th_dot = np.cumsum(rate)
-    seg = np.concatenate((links, [fin_chord]))
-    th_seg = np.append(th_abs, th_abs[-1])
-    th_dot_seg = np.append(th_dot, th_dot[-1])
-    return float(np.sum(seg * th_dot_seg * np.sin(th_seg))), float(-np.sum(seg * th_dot_seg * np.cos(th_seg)))
+def tip_kinematics(theta, rate, links, fin_chord: float, x0: float) -> tuple[float, float, float, float, float]:
+    """(x, y, vx, vy, fin angle) of the trailing edge [m, m/s, rad] relative to the body,
+    in plain float arithmetic (the same chain as `tail_points` and `tip_velocity`)."""
+    x, y, vx, vy, heading, heading_rate = x0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for th, om, length in zip(theta, rate, links):
+        heading += th
+        heading_rate += om
+        c, s = math.cos(heading), math.sin(heading)
+        x, y = x - length * c, y - length * s
+        vx, vy = vx + length * heading_rate * s, vy - length * heading_rate * c
+    c, s = math.cos(heading), math.sin(heading)
+    return (x - fin_chord * c, y - fin_chord * s, vx + fin_chord * heading_rate * s,
+            vy - fin_chord * heading_rate * c, heading)
 
 
 def undulation_angle_of(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -61,24 +67,33 @@ def undulation_angle_of(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class GaitShape:
     """Unit joint amplitudes and phases of the travelling wave, and the table that maps
-    the amplitude scale s to the undulation angle it gives (increasing)."""
-    amplitudes: np.ndarray      # A_j, largest = 1 [rad per unit scale]
-    phases: np.ndarray          # phi_j [rad]
-    table_scale: np.ndarray     # s [rad]
-    table_angle: np.ndarray     # undulation angle at s [rad]
+    the amplitude scale s to the undulation angle it gives (increasing). Plain floats:
+    the commands are evaluated at every servo derivative."""
+    amplitudes: tuple[float, ...]      # A_j, largest = 1 [rad per unit scale]
+    phases: tuple[float, ...]          # phi_j [rad]
+    table_scale: tuple[float, ...]     # s [rad]
+    table_angle: tuple[float, ...]     # undulation angle at s [rad]
 
     @property
     def max_undulation_angle(self) -> float:
         """Largest undulation angle the joints can make within their angle limit [rad]."""
-        return float(self.table_angle[-1])
+        return self.table_angle[-1]
 
     def scale_for(self, undulation_angle: float) -> float:
         """Amplitude scale s that gives `undulation_angle` [rad] (saturates at the maximum)."""
-        return float(np.interp(undulation_angle, self.table_angle, self.table_scale))
+        angles, scales = self.table_angle, self.table_scale
+        i = bisect.bisect_right(angles, undulation_angle)
+        if i == 0:
+            return scales[0]
+        if i == len(angles):
+            return scales[-1]
+        w = (undulation_angle - angles[i - 1]) / (angles[i] - angles[i - 1])
+        return scales[i - 1] + w * (scales[i] - scales[i - 1])
 
-    def commands(self, phase: float, undulation_angle: float, bias: float) -> np.ndarray:
+    def commands(self, phase: float, undulation_angle: float, bias: float) -> list[float]:
         """Joint commands theta_j [rad] at gait phase `phase` [rad]."""
-        cmd = self.scale_for(undulation_angle) * self.amplitudes * np.sin(phase + self.phases)
+        scale = self.scale_for(undulation_angle)
+        cmd = [scale * a * math.sin(phase + p) for a, p in zip(self.amplitudes, self.phases)]
         cmd[0] -= bias
         return cmd
 
@@ -104,4 +119,5 @@ def gait_shape(fish: Fish, gait: Gait, max_joint_angle: float) -> GaitShape:
                        for s in scales])
     rising = np.concatenate(([True], np.diff(angles) > 0.0))
     last = int(np.argmin(rising)) if not rising.all() else len(scales)
-    return GaitShape(amplitudes, phases, scales[:last], angles[:last])
+    floats = lambda a: tuple(float(v) for v in a)  # noqa: E731
+    return GaitShape(floats(amplitudes), floats(phases), floats(scales[:last]), floats(angles[:last]))
