@@ -89,10 +89,18 @@ class FishFmu(Fmi2Slave):
     # --- lifecycle ----------------------------------------------------------------
     def exit_initialization_mode(self) -> None:
         try:
-            self.setup()
-        except ValueError as error:
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                self.setup()
+            self.check_outputs("at initialisation")
+        except (ValueError, ArithmeticError) as error:
             self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
             raise
+
+    def check_outputs(self, when: str) -> None:
+        """ValueError naming the first output that is not finite."""
+        for name in self.output_names:
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"output {name} is not finite {when} (check the parameters and start values)")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         t_end = current_time + step_size
@@ -103,9 +111,10 @@ class FishFmu(Fmi2Slave):
             self.log(f"{self.instance_name}: step to t = {t_end:g} s failed: {error} (state not finite)"
                      if isinstance(error, ArithmeticError) else f"{self.instance_name}: {error}", Fmi2Status.error)
             return False
-        bad = [name for name in self.output_names if not math.isfinite(getattr(self, name))]
-        if bad:
-            self.log(f"{self.instance_name}: output {bad[0]} is not finite at t = {t_end:g} s", Fmi2Status.error)
+        try:
+            self.check_outputs(f"at t = {t_end:g} s")
+        except ValueError as error:
+            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
             return False
         return True
 

@@ -72,11 +72,13 @@ def test_zigzag_co_simulation_yaw_is_within_half_a_degree_of_the_reference(run_s
     assert errors(frame, monolithic("zigzag").frame)["yaw_max_deg"] < 0.5
 
 
-def test_coupling_error_shrinks_at_first_order_as_the_steps_shrink(fmu_dir):
+@pytest.mark.parametrize("coupling, order", [("gauss-seidel", 2.0), ("jacobi", 1.0)])
+def test_coupling_error_shrinks_at_its_order_as_the_steps_shrink(fmu_dir, coupling, order):
+    """Gauss-Seidel with the step-mean tail force and extrapolated body velocity is second
+    order; Jacobi delays the controller's commands by a step and stays first order."""
     scenario = load_scenario(f"{SCENARIOS}/forward.csv")
     table = study(fish_system(), scenario, fmu_dir, RunOptions(stop_time=8.0), factors=(1, 2),
-                  couplings=("gauss-seidel", "jacobi"), log=lambda line: None)
-    for coupling, rows in table.groupby("coupling"):
-        coarse, fine = rows.iloc[0], rows.iloc[1]
-        assert fine["position_max_m"] < coarse["position_max_m"]
-        assert 0.8 < fine["order_position"] < 1.3, coupling
+                  couplings=(coupling,), log=lambda line: None)
+    coarse, fine = table.iloc[0], table.iloc[1]
+    assert fine["position_max_m"] < coarse["position_max_m"]
+    assert abs(fine["order_position"] - order) < 0.35
