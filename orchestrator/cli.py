@@ -99,6 +99,7 @@ def command_run(args: argparse.Namespace) -> int:
         "base_step_s": result.base_step,
         "steps_s": result.steps,
         "parameters": result.parameters,
+        "gm_seed": int(result.parameters.get("current.gm_seed", 0)),
         **base,
     }
     summary.update(compute(result.frame, scenario.metrics) if result.status == "ok" else {})
@@ -111,7 +112,7 @@ def command_run(args: argparse.Namespace) -> int:
     if result.status != "ok":
         print(f"orchestrator: run {result.status}: {result.error} (results up to t = {simulated:g} s in {out_dir})",
               file=sys.stderr)
-        return 1
+        return 130 if result.status == "interrupted" else 1
     return 0
 
 

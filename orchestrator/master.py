@@ -21,7 +21,9 @@ from __future__ import annotations
 import ctypes
 import math
 import shutil
+import signal
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +36,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi1 import calloc, free
 
+from .checks import check_input, check_parameters
 from .errors import RunError, UserError, suggest
 from .scenario import COUPLINGS, Scenario, Series, Value
 from .system import System
@@ -156,9 +159,11 @@ def _variable(instances: dict[str, _Instance], target: str, what: str):
 
 
 def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Value],
-                       driven: dict[str, str]) -> dict[str, dict[str, float]]:
-    """instance -> {variable: SI value} for parameters and input start values."""
+                       driven: dict[str, str], kinds: dict[str, str]) -> dict[str, dict[str, float]]:
+    """instance -> {variable: SI value} for parameters and input start values, checked
+    against their physical ranges (checks.py)."""
     resolved: dict[str, dict[str, float]] = {name: {} for name in instances}
+    origins: dict[str, dict[str, str]] = {name: {} for name in instances}
     for target, value in parameters.items():
         inst_name, _, var_name = target.partition(".")
         if inst_name == "*":
@@ -178,7 +183,10 @@ def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Va
             if var.type == "Integer":
                 if number != int(number):
                     raise UserError(f"{value.origin}: {full} is an integer, got {number:g}")
+            check_input(var.name, number, f"{value.origin}: {full}") if var.causality == "input" else None
             resolved[inst.name][var.name] = number
+            origins[inst.name][var.name] = value.origin
+    check_parameters(kinds, resolved, origins)
     return resolved
 
 
@@ -186,6 +194,8 @@ def _schedule(series: Series, var, step: float, count: int) -> np.ndarray:
     """Value of a scenario column at each of `count` step starts of an FMU [SI]."""
     values = np.array([convert(series.origin + f": {series.target}", v, series.unit, var.unit)
                        for v in series.values])
+    for value, line in zip(values, series.lines):
+        check_input(var.name, float(value), f"{line}: column {series.target}")
     times = np.arange(count) * step
     if series.linear:
         held = np.interp(times, series.times, values)
@@ -230,7 +240,8 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         inst.step = steps[inst.name]
         inst.ratio = int(round(inst.step / base))
     driven = system.driven_inputs()
-    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven)
+    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven,
+                                {c.name: c.fmu for c in system.components})
 
     # signal vector: every output of every instance, in system order
     columns, units, offset = [], {"time": "s"}, 0
@@ -267,6 +278,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     snapshot = np.zeros(len(columns))
     unzip_dirs, status, error, rows, do_steps = [], "ok", None, 0, 0
     sim_start = load_start
+    stop = _InterruptFlag()
     try:
         for inst in instance_list:
             unzip = tempfile.mkdtemp(prefix=f"robofish_{inst.name}_")
@@ -305,6 +317,8 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 for inst in instance_list]
         jacobi = coupling == "jacobi"
         for k in range(n_ticks):
+            if stop.requested:
+                raise KeyboardInterrupt
             t = k * base
             source = signal
             if jacobi:
@@ -347,6 +361,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             raise
         status, error = "failed", f"{failure}; FMU messages: {_messages(instance_list)}"
     finally:
+        stop.restore()
         sim_end = time.perf_counter()
         _shutdown(instance_list)
         for unzip in unzip_dirs:
@@ -359,6 +374,26 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     return RunResult(frame=frame, units=units, status=status, error=error, steps=steps, base_step=base,
                      coupling=coupling, stop_time=stop_time, load_time_s=sim_start - load_start,
                      simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=parameters)
+
+
+class _InterruptFlag:
+    """Ctrl-C as a flag the stepping loop checks between steps: a KeyboardInterrupt
+    raised inside an FMU's Python code would make pythonfmu report fmi2Fatal and leave
+    the FMU unusable. Installed only in the main thread (signals are delivered there)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.previous = None
+        if threading.current_thread() is threading.main_thread():
+            self.previous = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        self.requested = True
+
+    def restore(self) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+            self.previous = None
 
 
 def _call(inst: _Instance, what: str, t: float, fn) -> None:

@@ -89,7 +89,7 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     kinds = {c.name: c.fmu for c in system.components}
     instances = {name: SimpleNamespace(name=name, variables=interface_variables(kind)) for name, kind in kinds.items()}
     by_kind = {kind: name for name, kind in kinds.items()}
-    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, system.driven_inputs())
+    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, system.driven_inputs(), kinds)
 
     def params(kind: str) -> dict[str, float]:
         inst = instances[by_kind[kind]]

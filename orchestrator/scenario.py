@@ -62,7 +62,8 @@ class Series:
     times: np.ndarray     # breakpoints [s], increasing
     values: np.ndarray    # as written (converted to SI when the run resolves the unit)
     linear: bool
-    origin: str
+    origin: str           # "file:line" of the header
+    lines: tuple[str, ...] = ()   # "file:line" of each row
 
 
 @dataclass
@@ -180,7 +181,8 @@ def _read_table(rows: list[tuple[int, list[str]]], path: Path, linear: set[str])
                                 f"(previous row {times[r - 1]:g} s)")
     if times[0] < 0.0:
         raise ScenarioError(f"{path}:{body[0][0]}: time {times[0]:g} s is negative")
-    return [Series(name, unit, times.copy(), table[:, c].copy(), name in linear, f"{path}:{header_line}")
+    lines = tuple(f"{path}:{line}" for line, _ in body)
+    return [Series(name, unit, times.copy(), table[:, c].copy(), name in linear, f"{path}:{header_line}", lines)
             for c, (name, unit) in enumerate(names) if c > 0]
 
 
@@ -199,6 +201,9 @@ def load_scenario(path: Path) -> Scenario:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ScenarioError(f"{path}: not a text file (a scenario is a UTF-8 CSV)") from None
+    if not text.strip():
+        raise ScenarioError(f"{path}: the scenario file is empty (it needs at least one '# key = value' setting "
+                            "or a table with a time column)")
     scenario = Scenario(path=path, name=path.stem, sha256=hashlib.sha256(raw).hexdigest())
     linear: set[str] = set()
     rows: list[tuple[int, list[str]]] = []
