@@ -95,6 +95,8 @@ def command_run(args: argparse.Namespace) -> int:
         "load_time_s": result.load_time_s,
         "simulation_time_s": result.simulation_time_s,
         "do_step_calls": result.do_steps,
+        "time_per_instance_s": result.instance_time_s,
+        "master_time_s": result.simulation_time_s - sum(result.instance_time_s.values()),
         "coupling": result.coupling,
         "base_step_s": result.base_step,
         "steps_s": result.steps,
@@ -117,7 +119,8 @@ def command_run(args: argparse.Namespace) -> int:
 
 
 def _report(summary: dict, out_dir: Path) -> None:
-    skip = {"status", "error", "scenario", "parameters", "versions", "steps_s", "stop_time_s", "simulated_time_s"}
+    skip = {"status", "error", "scenario", "parameters", "versions", "steps_s", "stop_time_s", "simulated_time_s",
+            "time_per_instance_s"}
     print(f"{summary['scenario']['name']}: {summary['status']}, {summary['simulated_time_s']:g} s simulated "
           f"in {summary['wall_time_s']:.2f} s -> {out_dir}")
     for key, value in summary.items():

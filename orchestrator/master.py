@@ -25,6 +25,7 @@ import signal
 import tempfile
 import threading
 import time
+from time import perf_counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -71,6 +72,7 @@ class RunResult:
     simulation_time_s: float
     do_steps: int
     parameters: dict[str, float]
+    instance_time_s: dict[str, float] = field(default_factory=dict)   # set + doStep + get per FMU
 
 
 @dataclass
@@ -89,6 +91,7 @@ class _Instance:
     in_sources: list[int] = field(default_factory=list)      # signal index of each connected input
     schedules: list[np.ndarray] = field(default_factory=list)  # per scheduled input: value at each step
     initialized: bool = False
+    busy: float = 0.0                                          # wall time in set + doStep + get [s]
 
 
 def resolve_steps(system: System, scenario: Scenario, options: RunOptions) -> tuple[dict[str, float], float]:
@@ -328,6 +331,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 if k % inst.ratio:
                     continue
                 j = k // inst.ratio
+                started = perf_counter()
                 if n_conn:
                     np.take(source, sources, out=b.in_view[:n_conn])
                 for m, sched in enumerate(inst.schedules):
@@ -343,6 +347,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 do_steps += 1
                 slave.fmi2GetReal(slave.component, b.out_vr, b.n_out, b.out_val)
                 signal[inst.out_slice] = b.out_view
+                inst.busy += perf_counter() - started
             if (k + 1) % out_ratio == 0 or k + 1 == n_ticks:
                 if not np.isfinite(signal).all():
                     bad = columns[int(np.argmin(np.isfinite(signal)))]
@@ -373,7 +378,8 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     parameters = {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
     return RunResult(frame=frame, units=units, status=status, error=error, steps=steps, base_step=base,
                      coupling=coupling, stop_time=stop_time, load_time_s=sim_start - load_start,
-                     simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=parameters)
+                     simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=parameters,
+                     instance_time_s={i.name: i.busy for i in instance_list})
 
 
 class _InterruptFlag:

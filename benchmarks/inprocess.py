@@ -1,0 +1,56 @@
+"""The co-simulation without FMI, for the benchmark only: the same FMU classes
+(fmu_src/fish_*.py, plain Python objects) stepped in the same multi-rate Gauss-Seidel
+order with the same wiring, values passed by attribute instead of fmi2SetReal,
+fmi2DoStep and fmi2GetReal. Its time against `orchestrator run` is the FMI overhead."""
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+
+from orchestrator.building import FMU_SRC, SCRIPTS
+from types import SimpleNamespace
+
+from orchestrator.master import RunOptions, resolve_parameters, resolve_steps
+from orchestrator.monolithic import interface_variables
+from orchestrator.scenario import Scenario
+from orchestrator.system import System
+from orchestrator.units import convert
+
+
+def run_in_process(system: System, scenario: Scenario, stop_time: float) -> float:
+    """Seconds to simulate `stop_time` of `scenario` in process; parameters are resolved
+    as the master does, time series are held at their first row (the cost is the same)."""
+    if str(FMU_SRC) not in sys.path:
+        sys.path.insert(0, str(FMU_SRC))
+    steps, base = resolve_steps(system, scenario, RunOptions())
+    kinds = {c.name: c.fmu for c in system.components}
+    instances = {n: SimpleNamespace(name=n, variables=interface_variables(k)) for n, k in kinds.items()}
+    values = resolve_parameters(instances, scenario.parameters, system.driven_inputs(), kinds)
+    for series in scenario.series:
+        inst, _, var = series.target.partition(".")
+        values[inst][var] = convert(series.origin, float(series.values[0]), series.unit,
+                                    instances[inst].variables[var].unit)
+    slaves = {}
+    for comp in system.components:
+        module = importlib.import_module(SCRIPTS[comp.fmu][:-3])
+        slave = getattr(module, comp.fmu)(instance_name=comp.name, resources=str(FMU_SRC))
+        for var, value in values[comp.name].items():
+            setattr(slave, var, value)
+        slave.exit_initialization_mode()
+        slaves[comp.name] = slave
+    links = {c.name: [] for c in system.components}
+    for conn in system.connections:
+        src_inst, _, src_var = conn.source.partition(".")
+        dst_inst, _, dst_var = conn.target.partition(".")
+        links[dst_inst].append((dst_var, slaves[src_inst], src_var))
+    plan = [(slaves[c.name], links[c.name], round(steps[c.name] / base), steps[c.name]) for c in system.components]
+    n_ticks = round(stop_time / base)
+    start = time.perf_counter()
+    for k in range(n_ticks):
+        for slave, inputs, ratio, h in plan:
+            if k % ratio == 0:
+                for dst, src, var in inputs:
+                    setattr(slave, dst, getattr(src, var))
+                slave.do_step(k * base, h)
+    return time.perf_counter() - start
