@@ -4,6 +4,7 @@
                      [--step inst=DT]... [--coupling gauss-seidel|jacobi] [--fmu-dir DIR]
                      [--monolithic] [--no-plots] [--quiet] [--debug]
     orchestrator verify [SCENARIO ...] [--out DIR] [--stop-time T] [--fmu-dir DIR]
+    orchestrator plot RUN_DIR
     orchestrator list
 
 User errors end in one line on stderr and exit 2; a run that fails exits 1 after
@@ -20,6 +21,7 @@ import pandas as pd
 
 from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
 from .errors import RunError, UserError
+from .fishdraw import fish_geometry
 from .master import RunOptions, simulate
 from .metrics import compute
 from .monolithic import simulate_monolithic
@@ -102,13 +104,14 @@ def command_run(args: argparse.Namespace) -> int:
         "steps_s": result.steps,
         "parameters": result.parameters,
         "gm_seed": int(result.parameters.get("current.gm_seed", 0)),
+        "fish": fish_geometry(result.parameters),
         **base,
     }
     summary.update(compute(result.frame, scenario.metrics) if result.status == "ok" else {})
     write_summary(out_dir, summary)
     if not args.no_plots and result.status == "ok":
-        from .plots import scenario_figures
-        scenario_figures(out_dir)
+        from .plots import all_figures
+        all_figures(out_dir)
     if not args.quiet:
         _report(summary, out_dir)
     if result.status != "ok":
@@ -120,7 +123,7 @@ def command_run(args: argparse.Namespace) -> int:
 
 def _report(summary: dict, out_dir: Path) -> None:
     skip = {"status", "error", "scenario", "parameters", "versions", "steps_s", "stop_time_s", "simulated_time_s",
-            "time_per_instance_s"}
+            "time_per_instance_s", "fish"}
     print(f"{summary['scenario']['name']}: {summary['status']}, {summary['simulated_time_s']:g} s simulated "
           f"in {summary['wall_time_s']:.2f} s -> {out_dir}")
     for key, value in summary.items():
@@ -145,6 +148,16 @@ def command_verify(args: argparse.Namespace) -> int:
     csv_path, md_path = write_tables(table, out_dir)
     print(markdown(table))
     print(f"written {csv_path} and {md_path}")
+    return 0
+
+
+def command_plot(args: argparse.Namespace) -> int:
+    from .plots import all_figures
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "results.csv").exists() or not (run_dir / "summary.json").exists():
+        raise UserError(f"{run_dir}: not a run directory (it needs results.csv and summary.json)")
+    for path in all_figures(run_dir):
+        print(path)
     return 0
 
 
@@ -188,6 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
     verify.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
     verify.add_argument("--quiet", action="store_true", help="print only the table")
     verify.set_defaults(func=command_verify)
+    plot = sub.add_parser("plot", help="draw every figure of a run directory")
+    plot.add_argument("run_dir", help="a run directory (results.csv and summary.json)")
+    plot.set_defaults(func=command_plot)
     listing = sub.add_parser("list", help="list the scenarios in scenarios/")
     listing.set_defaults(func=command_list)
     return parser

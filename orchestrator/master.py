@@ -425,7 +425,12 @@ def _messages(instances: list[_Instance]) -> str:
 
 
 def _shutdown(instances: list[_Instance]) -> None:
-    """terminate and freeInstance every instantiated FMU, whatever state it is in."""
+    """terminate and fmi2FreeInstance every instantiated FMU, whatever state it is in.
+
+    The FMU's shared library stays loaded (fmpy's freeInstance would also unload it):
+    unloading a pythonfmu 0.7.0 binary while the interpreter lives on corrupts the heap
+    now and then ('corrupted double-linked list', seen here; PythonFMU issue #228, and
+    FMPy issue #147 for the workaround). A loaded library costs a few hundred kB."""
     for inst in instances:
         if inst.slave is None:
             continue
@@ -435,7 +440,7 @@ def _shutdown(instances: list[_Instance]) -> None:
         except Exception:
             pass                    # a failed FMU may refuse terminate; it is freed below all the same
         try:
-            inst.slave.freeInstance()
+            inst.slave.fmi2FreeInstance(inst.slave.component)
         except Exception:
             pass
         inst.slave = None

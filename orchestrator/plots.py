@@ -1,12 +1,17 @@
-"""Figures of a run, drawn from its run directory alone (results.csv, summary.json).
+"""Figures of a run, drawn from its run directory alone (results.csv, summary.json), so
+results of another tool with the same columns can be drawn too. PNG, labelled axes
+with units; angles in degrees as a person reads them.
 
-`scenario_figures` draws what the scenario is about: surge speed (paper Fig. 22),
-x-y track (Figs. 9, 23), yaw and bias of the zig-zag (Figs. 24-25), position and
-attitude of the trajectory test (Figs. 14-15). Angles are drawn in degrees.
+Every run gets the time histories of the paper's Figs. 14-21 (position, attitude,
+linear and angular velocity, body forces and moments), the top-view track with the
+fish's outline drawn at intervals (Figs. 23, 25), a 3D trajectory and the tail over a
+few cycles; tracking runs add the errors (Figs. 18-19), forward runs the surge speed
+with its cycle mean (Fig. 22), zig-zag runs yaw and bias (Figs. 24-25).
 """
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import matplotlib
@@ -15,19 +20,69 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
+from . import fishdraw  # noqa: E402
+from .metrics import FREQUENCY, heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
 from .rundir import read_results  # noqa: E402
+
+SNAME = {"x": "north x", "y": "east y", "z": "depth z", "phi": "roll phi", "theta": "pitch theta",
+         "psi": "yaw psi", "u": "surge u", "v": "sway v", "w": "heave w", "p": "roll rate p",
+         "q": "pitch rate q", "r": "yaw rate r"}
 
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
 
-def surge_speed(frame, out: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(8, 4))
+def _history(frame, out: Path, name: str, title: str, series: list[tuple[str, str, float]], ylabel: str) -> Path:
+    """One figure of time histories: series are (column, label, scale to the unit shown)."""
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for column, label, scale in series:
+        ax.plot(frame["time"], frame[column] * scale, lw=0.9, label=label)
+    ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
+    ax.grid(True)
+    ax.legend(loc="best")
+    return _save(fig, out / f"{name}.png")
+
+
+def histories(frame, summary: dict, out: Path) -> list[Path]:
+    """Figs. 14-17, 20-21: position, attitude, velocities, body forces and moments."""
+    deg = 180.0 / math.pi
+    made = [
+        _history(frame, out, "position", "Position (Fig. 14)", [(f"body.{n}", SNAME[n], 1.0) for n in "xyz"],
+                 "position [m]"),
+        _history(frame, out, "attitude", "Attitude, Euler angles (Fig. 15)",
+                 [(f"body.{n}", SNAME[n], deg) for n in ("phi", "theta", "psi")], "angle [deg]"),
+        _history(frame, out, "velocity_linear", "Linear velocity, body frame (Fig. 16)",
+                 [(f"body.{n}", SNAME[n], 1.0) for n in "uvw"], "velocity [m/s]"),
+        _history(frame, out, "velocity_angular", "Angular velocity, body frame (Fig. 17)",
+                 [(f"body.{n}", SNAME[n], deg) for n in "pqr"], "rate [deg/s]"),
+    ]
+    for kind, names, unit, fig_no in (("forces", "XYZ", "N", 20), ("moments", "KMN", "N m", 21)):
+        fig, ax = plt.subplots(figsize=(9, 4))
+        for n in names:
+            total = frame[f"propulsion.{n}"] + frame[f"controller.{n}"]
+            ax.plot(frame["time"], total, lw=0.8, label=f"{n} (tail + controller)")
+        ax.set(xlabel="time [s]", ylabel=f"{kind[:-1]} [{unit}]", title=f"Body {kind} (Fig. {fig_no})")
+        ax.grid(True)
+        ax.legend(loc="best")
+        made.append(_save(fig, out / f"body_{kind}.png"))
+    return made
+
+
+def errors(frame, summary: dict, out: Path) -> list[Path]:
+    """Figs. 18-19: position and attitude errors of a tracking run."""
+    deg = 180.0 / math.pi
+    return [_history(frame, out, "position_error", "Position error, reference - actual (Fig. 18)",
+                     [(f"controller.e_{n}", SNAME[n], 1.0) for n in "xyz"], "error [m]"),
+            _history(frame, out, "attitude_error", "Attitude error, reference - actual (Fig. 19)",
+                     [(f"controller.e_{n}", SNAME[n], deg) for n in ("phi", "theta", "psi")], "error [deg]")]
+
+
+def surge_speed(frame, summary: dict, out: Path) -> list[Path]:
+    fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(frame["time"], frame["body.u"], lw=0.8, label="surge velocity u")
     window = whole_cycles_window(frame)
     mean = frame["body.u"][window].mean()
@@ -35,63 +90,97 @@ def surge_speed(frame, out: Path) -> Path:
     ax.set(xlabel="time [s]", ylabel="surge velocity u [m/s]", title="Forward propulsion (paper Fig. 22)")
     ax.grid(True)
     ax.legend()
-    return _save(fig, out / "surge_speed.png")
+    return [_save(fig, out / "surge_speed.png")]
 
 
-def track(frame, out: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(6, 6))
-    ax.plot(frame["body.y"], frame["body.x"], lw=1.0)
+def _outline_ned(fish: dict, row) -> list[tuple[np.ndarray, np.ndarray]]:
+    theta = [row[f"propulsion.theta_{i}"] for i in range(1, len(fishdraw.links(fish)) + 1)]
+    place = lambda xb, yb: fishdraw.to_ned(xb, yb, row["body.x"], row["body.y"], row["body.psi"])  # noqa: E731
+    return [place(*fishdraw.hull_outline(fish)), place(*fishdraw.tail_chain(fish, theta))]
+
+
+def track(frame, summary: dict, out: Path) -> list[Path]:
+    """Top view with the fish drawn every few seconds; manoeuvre distances annotated."""
+    fish = summary.get("fish") or fishdraw.fish_geometry({})
+    fig, ax = plt.subplots(figsize=(7, 7))
+    ax.plot(frame["body.y"], frame["body.x"], lw=0.8, color="tab:blue", label="track (CG)")
+    times = frame["time"].to_numpy()
+    every = max(1, int(round(len(frame) / 12)))
+    for i in range(0, len(frame), every):
+        hull, tail = _outline_ned(fish, frame.iloc[i])
+        ax.fill(hull[1], hull[0], color="tab:orange", alpha=0.5, lw=0)
+        ax.plot(tail[1], tail[0], color="tab:red", lw=1.2)
+        ax.annotate(f"{times[i]:.0f} s", (frame["body.y"].iloc[i], frame["body.x"].iloc[i]), fontsize=7,
+                    xytext=(4, 4), textcoords="offset points")
     ax.plot(frame["body.y"].iloc[0], frame["body.x"].iloc[0], "go", label="start")
-    ax.plot(frame["body.y"].iloc[-1], frame["body.x"].iloc[-1], "rs", label="end")
-    ax.set(xlabel="east y [m]", ylabel="north x [m]", title="Track, top view")
+    notes = [f"{label} {summary[key]:.2f} m" for key, label in
+             (("advance_m", "advance"), ("transfer_m", "transfer"), ("tactical_diameter_m", "tactical diameter"),
+              ("steady_turning_radius_m", "steady radius")) if isinstance(summary.get(key), float)]
+    if notes:
+        ax.text(0.02, 0.02, "\n".join(notes), transform=ax.transAxes, fontsize=9,
+                bbox=dict(facecolor="white", alpha=0.8))
+    ax.set(xlabel="east y [m]", ylabel="north x [m]", title="Track, top view (Figs. 23, 25)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True)
-    ax.legend()
-    return _save(fig, out / "track.png")
+    ax.legend(loc="upper right")
+    return [_save(fig, out / "track.png")]
 
 
-def zigzag(frame, out: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(8, 4))
+def trajectory_3d(frame, summary: dict, out: Path) -> list[Path]:
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(frame["body.y"], frame["body.x"], frame["body.z"], lw=1.0)
+    ax.set(xlabel="east y [m]", ylabel="north x [m]", zlabel="depth z [m]", title="3D trajectory (Figs. 8-9)")
+    ax.invert_zaxis()
+    return [_save(fig, out / "trajectory_3d.png")]
+
+
+def tail(frame, summary: dict, out: Path) -> list[Path]:
+    """Joint angles, tail-tip lateral displacement and thrust over the last three cycles."""
+    f = float(frame[FREQUENCY].iloc[-1]) if FREQUENCY in frame else 0.0
+    span = 3.0 / f if f > 0 else 3.0
+    last = frame[frame["time"] >= frame["time"].iloc[-1] - span]
+    joints = [c for c in frame.columns if c.startswith("propulsion.theta_")]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for c in joints:
+        axes[0].plot(last["time"], np.degrees(last[c]), label=c.split(".")[1])
+    axes[1].plot(last["time"], last["propulsion.tip_y"], color="tab:purple")
+    axes[2].plot(last["time"], last["propulsion.X"], color="tab:green", label="instantaneous")
+    axes[2].axhline(last["propulsion.X"].mean(), color="k", ls="--", lw=0.8, label="mean")
+    axes[0].set(ylabel="joint angle [deg]", title="Tail over the last three cycles")
+    axes[1].set(ylabel="tip lateral y [m]")
+    axes[2].set(xlabel="time [s]", ylabel="tail thrust X [N]")
+    for ax in axes:
+        ax.grid(True)
+    axes[0].legend(loc="upper right", ncol=len(joints))
+    axes[2].legend(loc="upper right")
+    return [_save(fig, out / "tail.png")]
+
+
+def zigzag(frame, summary: dict, out: Path) -> list[Path]:
+    fig, ax = plt.subplots(figsize=(9, 4))
     yaw = np.degrees(unwrapped_yaw(frame))
     course = np.degrees(heading(frame))
     ax.plot(frame["time"], yaw - yaw[0], lw=0.6, alpha=0.6, label="yaw change")
     ax.plot(frame["time"], course - course[0], lw=1.5, label="heading change (tail-beat mean)")
     ax.plot(frame["time"], np.degrees(frame["controller.tail_bias"]), label="tail bias")
-    ax.set(xlabel="time [s]", ylabel="angle [deg]", title="20/20 zig-zag (paper Fig. 25)")
+    ax.set(xlabel="time [s]", ylabel="angle [deg]", title="20/20 zig-zag: yaw and tail bias (Figs. 24-25)")
     ax.grid(True)
     ax.legend()
-    return _save(fig, out / "zigzag.png")
+    return [_save(fig, out / "zigzag.png")]
 
 
-def trajectory(frame, out: Path) -> Path:
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
-    t = frame["time"]
-    for n in ("x", "y", "z"):
-        line, = axes[0].plot(t, frame[f"body.{n}"], label=n)
-        axes[0].plot(t, frame[f"body.{n}"] + frame[f"controller.e_{n}"], "--", color=line.get_color(), lw=0.8)
-    for n in ("phi", "theta", "psi"):
-        value = np.unwrap(frame[f"body.{n}"].to_numpy())
-        line, = axes[1].plot(t, np.degrees(value), label=n)
-        axes[1].plot(t, np.degrees(value + frame[f"controller.e_{n}"].to_numpy()), "--", color=line.get_color(),
-                     lw=0.8)
-    axes[0].set(ylabel="position [m]", title="Trajectory test: actual (solid) and desired (dashed), Figs. 14-15")
-    axes[1].set(xlabel="time [s]", ylabel="attitude [deg]")
-    for ax in axes:
-        ax.grid(True)
-        ax.legend(loc="upper right")
-    return _save(fig, out / "trajectory.png")
+COMMON = [histories, track, trajectory_3d, tail]
+BY_METRICS = {"forward": [surge_speed], "drift": [surge_speed], "turning": [], "zigzag": [zigzag],
+              "trajectory": [errors]}
 
 
-FIGURES = {"forward": [surge_speed], "drift": [track, surge_speed], "turning": [track],
-           "zigzag": [zigzag, track], "trajectory": [trajectory]}
-
-
-def scenario_figures(run_dir: Path) -> list[Path]:
-    """Draw the figures for the metrics the run's scenario asks for; returns their paths."""
+def all_figures(run_dir: Path) -> list[Path]:
+    """Every figure for a run directory; returns their paths."""
     run_dir = Path(run_dir)
     frame, _ = read_results(run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
-    figures = []
+    figures = list(COMMON)
     for name in summary.get("scenario", {}).get("metrics", []):
-        figures += [f for f in FIGURES.get(name, []) if f not in figures]
-    return [figure(frame, run_dir) for figure in figures]
+        figures += [f for f in BY_METRICS.get(name, []) if f not in figures]
+    return [path for figure in figures for path in figure(frame, summary, run_dir)]

@@ -4,9 +4,22 @@ from __future__ import annotations
 import json
 
 import pytest
+from fmpy.fmi2 import FMU2Slave
 
 from orchestrator.building import build_all
 from orchestrator.cli import main
+
+
+@pytest.fixture(scope="session", autouse=True)
+def keep_fmu_libraries_loaded():
+    """fmpy's freeInstance also unloads the FMU's library, which for pythonfmu 0.7.0
+    binaries corrupts the heap of a process that goes on (PythonFMU issue #228): the
+    tests run many FMUs in one process, so they free instances without unloading, as
+    the master does (orchestrator/master.py, _shutdown)."""
+    original = FMU2Slave.freeInstance
+    FMU2Slave.freeInstance = lambda self: self.fmi2FreeInstance(self.component)
+    yield
+    FMU2Slave.freeInstance = original
 
 
 @pytest.fixture(scope="session")

@@ -163,3 +163,20 @@ def test_fish_drawn_from_the_documented_ranges_swim_60_s_with_finite_states(fmu_
         return
     assert result.status == "ok", result.error
     assert np.isfinite(result.frame.to_numpy()).all()
+
+
+def test_memory_is_bounded_by_the_preallocated_results(fmu_dir):
+    """No per-step growth: the memory a run allocates is its results array plus a fixed
+    amount, for a run twice as long as well (the 3600 s run is in benchmarks/run.py)."""
+    import tracemalloc
+
+    scenario = load_scenario(REPO / "scenarios" / "forward.csv")
+    peaks = []
+    for stop in (10.0, 20.0):
+        tracemalloc.start()
+        result = simulate(fish_system(), scenario, fmu_dir, RunOptions(stop_time=stop, output_interval=1.0))
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        assert result.status == "ok"
+    results_bytes = result.frame.memory_usage(deep=True).sum()
+    assert peaks[1] - peaks[0] < 2 * results_bytes + 1_000_000      # doubling the run adds ~nothing
