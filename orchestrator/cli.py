@@ -5,6 +5,7 @@
                      [--monolithic] [--no-plots] [--quiet] [--debug]
     orchestrator verify [SCENARIO ...] [--out DIR] [--stop-time T] [--fmu-dir DIR]
     orchestrator plot RUN_DIR
+    orchestrator animate RUN_DIR [--view top|3d] [--format gif|mp4] [--fps F]
     orchestrator list
 
 User errors end in one line on stderr and exit 2; a run that fails exits 1 after
@@ -111,7 +112,9 @@ def command_run(args: argparse.Namespace) -> int:
     write_summary(out_dir, summary)
     if not args.no_plots and result.status == "ok":
         from .plots import all_figures
+        from .report import write_report
         all_figures(out_dir)
+        write_report(out_dir)
     if not args.quiet:
         _report(summary, out_dir)
     if result.status != "ok":
@@ -156,8 +159,20 @@ def command_plot(args: argparse.Namespace) -> int:
     run_dir = Path(args.run_dir)
     if not (run_dir / "results.csv").exists() or not (run_dir / "summary.json").exists():
         raise UserError(f"{run_dir}: not a run directory (it needs results.csv and summary.json)")
-    for path in all_figures(run_dir):
+    from .report import write_report
+    for path in all_figures(run_dir) + [write_report(run_dir)]:
         print(path)
+    return 0
+
+
+def command_animate(args: argparse.Namespace) -> int:
+    from .animate import animate
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "results.csv").exists():
+        raise UserError(f"{run_dir}: not a run directory (it has no results.csv)")
+    start = time.perf_counter()
+    path = animate(run_dir, args.view, args.format, args.fps, progress=sys.stderr.isatty())
+    print(f"{path} ({time.perf_counter() - start:.1f} s)")
     return 0
 
 
@@ -204,6 +219,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="draw every figure of a run directory")
     plot.add_argument("run_dir", help="a run directory (results.csv and summary.json)")
     plot.set_defaults(func=command_plot)
+    anim = sub.add_parser("animate", help="render the swimming fish of a run directory")
+    anim.add_argument("run_dir", help="a run directory (results.csv and summary.json)")
+    anim.add_argument("--view", choices=("top", "3d"), default="top", help="top view or 3D (default top)")
+    anim.add_argument("--format", choices=("gif", "mp4"), default="gif", help="gif (Pillow) or mp4 (ffmpeg)")
+    anim.add_argument("--fps", type=float, default=25.0, help="frames per second of simulated time (default 25)")
+    anim.set_defaults(func=command_animate)
     listing = sub.add_parser("list", help="list the scenarios in scenarios/")
     listing.set_defaults(func=command_list)
     return parser

@@ -29,7 +29,7 @@ RECORDS = {"FishBody": (Fish, Water, InitialState), "FishPropulsion": (Fish, Wat
            "FishController": (ControllerSettings, Fish, Water), "FishCurrent": (Current,)}
 # Scalar parameters beyond the records: (name, start, description)
 EXTRA_PARAMETERS = {
-    "FishBody": [("max_substep", 0.01, "longest RK4 sub-step inside a communication step [s]")],
+    "FishBody": [("max_substep", 0.005, "longest RK4 sub-step inside a communication step [s]")],
     "FishPropulsion": [("max_substep", 0.005, "longest RK4 sub-step of the servo dynamics [s]")],
     "FishController": [], "FishCurrent": []}
 MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track [1]"

@@ -1,0 +1,69 @@
+"""report.html of a run directory: self-contained (figures embedded as base64 PNG), the
+scenario's settings, the summary's metrics with their units, and the figures. It reads
+only the run directory and opens in a browser with no server."""
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+
+UNITS = (("_m_s", "m/s"), ("_deg", "deg"), ("_hz", "Hz"), ("_mb", "MB"), ("_s", "s"), ("_m", "m"))
+FIGURES = ("position", "attitude", "velocity_linear", "velocity_angular", "position_error", "attitude_error",
+           "body_forces", "body_moments", "surge_speed", "zigzag", "track", "trajectory_3d", "tail")
+
+
+def unit_of(key: str) -> str:
+    """Unit of a summary key from its suffix (metrics are SI unless named `_deg`)."""
+    for suffix, unit in UNITS:
+        if key.endswith(suffix):
+            return unit
+    return "1"
+
+
+def _value(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    return html.escape(str(value))
+
+
+def write_report(run_dir: Path) -> Path:
+    """Write run_dir/report.html and return its path."""
+    run_dir = Path(run_dir)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    scenario = summary.get("scenario", {})
+    settings = {k: summary.get(k) for k in ("status", "error", "stop_time_s", "coupling", "base_step_s", "gm_seed")}
+    settings.update({f"step.{k}": v for k, v in summary.get("steps_s", {}).items()})
+    skip = set(settings) | {"scenario", "parameters", "versions", "steps_s", "fish", "time_per_instance_s"}
+    metrics = {k: v for k, v in summary.items() if k not in skip}
+    rows = lambda d, units: "".join(  # noqa: E731
+        f"<tr><td>{html.escape(k)}</td><td>{_value(v)}</td>{f'<td>{unit_of(k)}</td>' if units else ''}</tr>"
+        for k, v in d.items())
+    images = ""
+    for name in FIGURES:
+        path = run_dir / f"{name}.png"
+        if path.exists():
+            data = base64.b64encode(path.read_bytes()).decode()
+            images += f'<figure><img alt="{name}" src="data:image/png;base64,{data}"><figcaption>{name}</figcaption></figure>'
+    text = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>RoboFish run: {html.escape(scenario.get('name', ''))}</title>
+<style>body{{font-family:sans-serif;margin:2em;max-width:1100px}} table{{border-collapse:collapse;margin:1em 0}}
+td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}} img{{max-width:100%}} figure{{margin:1em 0}}</style>
+</head><body>
+<h1>RoboFish run: {html.escape(scenario.get('name', ''))}</h1>
+<p>{html.escape(scenario.get('description', ''))}</p>
+<p>Scenario file {html.escape(str(scenario.get('file', '')))}, sha256 {html.escape(str(scenario.get('sha256', '')))}</p>
+<h2>Settings</h2><table><tr><th>setting</th><th>value</th></tr>{rows(settings, False)}</table>
+<h2>Parameters set by the scenario (SI)</h2><table><tr><th>parameter</th><th>value</th></tr>{rows(summary.get('parameters', {}), False)}</table>
+<h2>Metrics</h2><table><tr><th>metric</th><th>value</th><th>unit</th></tr>{rows(metrics, True)}</table>
+<h2>Figures</h2>{images}
+<h2>Versions</h2><table>{rows(summary.get('versions', {}), False)}</table>
+</body></html>
+"""
+    path = run_dir / "report.html"
+    tmp = path.with_name(".report.html.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path

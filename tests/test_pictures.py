@@ -1,0 +1,65 @@
+"""Figures, animation and report drawn from run directories alone."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from orchestrator import plots
+from orchestrator.animate import animate
+from orchestrator.rundir import read_results
+
+EXPECTED = {"forward": {"surge_speed"}, "zigzag": {"zigzag"}, "trajectory": {"position_error", "attitude_error"},
+            "turning_circle": set()}
+COMMON = {"position", "attitude", "velocity_linear", "velocity_angular", "body_forces", "body_moments", "track",
+          "trajectory_3d", "tail"}
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_a_run_writes_its_figures_and_a_self_contained_report(run_scenario, name):
+    _, out, summary = run_scenario(name)
+    for figure in COMMON | EXPECTED[name]:
+        path = out / f"{figure}.png"
+        assert path.exists() and path.stat().st_size > 10_000, figure
+        with Image.open(path) as image:
+            assert image.size[0] >= 600
+    report = (out / "report.html").read_text()
+    assert report.count("data:image/png;base64,") >= len(COMMON) and "http" not in report.split("<body>")[1][:2000]
+    assert summary["scenario"]["description"] in report
+
+
+def test_plotted_data_are_the_results_columns(run_scenario, monkeypatch):
+    _, out, _ = run_scenario("trajectory")
+    frame, _ = read_results(out)
+    summary = json.loads((out / "summary.json").read_text())
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append((path.name, fig)) or path)
+    plots.histories(frame, summary, out)
+    plots.errors(frame, summary, out)
+    lines = {name: {line.get_label(): line.get_ydata() for line in fig.axes[0].lines} for name, fig in figures}
+    assert np.allclose(lines["position.png"]["north x"], frame["body.x"])
+    assert np.allclose(lines["attitude.png"]["roll phi"], np.degrees(frame["body.phi"]))
+    assert np.allclose(lines["velocity_angular.png"]["yaw rate r"], np.degrees(frame["body.r"]))
+    assert np.allclose(lines["body_forces.png"]["Y (tail + controller)"], frame["propulsion.Y"] + frame["controller.Y"])
+    assert np.allclose(lines["position_error.png"]["east y"], frame["controller.e_y"])
+
+
+@pytest.mark.parametrize("view, fmt", [("top", "gif"), ("3d", "mp4")])
+def test_animation_has_one_frame_per_frame_time(run_scenario, view, fmt):
+    _, out, _ = run_scenario("zigzag", "--stop-time", "4", "--no-plots")
+    path = animate(out, view, fmt, fps=25.0, progress=False)
+    assert path.exists() and path.stat().st_size > 10_000
+    if fmt == "gif":
+        with Image.open(path) as gif:
+            assert gif.n_frames == 101 and gif.size == (640, 480)
+            assert gif.info["duration"] == 40
+
+
+def test_plot_refuses_a_folder_that_is_not_a_run_directory(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "orchestrator.cli", "plot", str(tmp_path)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 2 and "not a run directory" in done.stderr and "Traceback" not in done.stderr
