@@ -166,7 +166,7 @@ the co-simulation's stepping time over the same FMU classes stepped in process w
 | --- | --- | --- |
 | `np.cross` (about 20 us a call in numpy 2) replaced by plain arithmetic | body derivative 278 us | 70 us |
 | body derivative, drag strips, servo, gait commands and tail kinematics in plain floats instead of numpy on 3- to 18-element arrays | body 70 us, tail state 43 us, servo derivative 18 us | 25 us, 7.5 us, 8 us |
-| propulsion's internal RK4 sub-steps 5 ms (was 2 ms), chosen by the error against the monolithic reference (forward, 20 s: position error 5.9e-4 m in both cases, yaw 1.4e-3 and 1.6e-3 deg); a single 10 ms body step was tried and dropped: it moved a zig-zag reversal by one controller sample at 45 s | 2.11 s for 20 s of forward | 1.55 s |
+| coarser internal RK4 sub-steps, propulsion 5 ms (from 2 ms) and body 10 ms (from 5 ms): tried and dropped. The forward run kept its error against the monolithic reference (20 s: position 5.9e-4 m either way), but in the zig-zag either change moved a reversal by one controller sample at 45 s, after which the run leaves the reference | 2.11 s for 20 s of forward | 1.25 s (not kept) |
 | master: one batched fmi2SetReal, fmi2DoStep, fmi2GetReal per FMU step on preallocated ctypes buffers, results in a preallocated array | | master time is a few % of the run |
 
 ## Profile of the trajectory run (top 25 by own time; full profile in benchmarks/trajectory.prof)

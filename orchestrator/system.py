@@ -4,9 +4,9 @@ connections between them. This is the only place where the wiring is written.
 Default communication steps (the paper's multi-rate structure): the current changes
 over minutes (0.1 s), the controller samples at 50 Hz (0.02 s), the tail and the
 body exchange forces and velocities at 100 Hz (0.01 s); inside, the servos take
-5 ms RK4 sub-steps and the body 5 ms ones (the largest measured to keep the zig-zag's
-switching on the monolithic reference's: one 10 ms body step moved a reversal by a
-controller sample at 45 s; docs/performance.md). Gauss-Seidel order: current, controller,
+2 ms RK4 sub-steps and the body 5 ms ones: coarser sub-steps (5 ms servo, 10 ms body)
+keep the forward run's error but move a zig-zag reversal by a controller sample at
+45 s, after which the run leaves the monolithic reference (docs/performance.md). Gauss-Seidel order: current, controller,
 propulsion, body (each reads what the ones before it produced in the same step).
 The body takes the propulsion's force averaged over its last step (`X_step` ...), so
 it receives the tail's impulse over the step rather than a sample of an oscillating

@@ -30,7 +30,7 @@ RECORDS = {"FishBody": (Fish, Water, InitialState), "FishPropulsion": (Fish, Wat
 # Scalar parameters beyond the records: (name, start, description)
 EXTRA_PARAMETERS = {
     "FishBody": [("max_substep", 0.005, "longest RK4 sub-step inside a communication step [s]")],
-    "FishPropulsion": [("max_substep", 0.005, "longest RK4 sub-step of the servo dynamics [s]")],
+    "FishPropulsion": [("max_substep", 0.002, "longest RK4 sub-step of the servo dynamics [s]")],
     "FishController": [], "FishCurrent": []}
 MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track [1]"
 SEED_DESCRIPTION = "seed of the Gauss-Markov noise [1]"
