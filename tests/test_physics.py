@@ -15,7 +15,7 @@ from robofish.body import body_model, eta_of, initial_state, normalize, relative
 from robofish.current import current_velocity, gauss_markov_step
 from robofish.damping import drag_model
 from robofish.integrators import integrate
-from robofish.kinematics import (euler_from_rotation, euler_rate_matrix, quaternion_from_euler,
+from robofish.kinematics import (euler_from_rotation, euler_rate_matrix, jacobian, quaternion_from_euler,
                                  quaternion_rotation, rotation_matrix)
 from robofish.lighthill import reactive_force, small_amplitude_thrust, virtual_mass
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
@@ -152,6 +152,18 @@ def test_quaternion_and_euler_rotations_agree_and_round_trip():
         assert_allclose(quaternion_rotation(quaternion_from_euler(*angles)), rot, atol=1e-14)
         assert_allclose(euler_from_rotation(rot), angles, atol=1e-12)
         assert_allclose(rot @ rot.T, np.eye(3), atol=1e-14)
+
+
+def test_the_quaternion_state_moves_eta_as_the_papers_jacobian_says():
+    """eta_dot = J(eta) nu (paper eq. 8) against a central difference of the body state's
+    own kinematics (position and quaternion rates), converted to Euler angles."""
+    model = body_model(FISH, WATER)
+    eta, nu = np.array([1.0, -2.0, 1.5, 0.3, -0.4, 2.0]), np.array([0.3, -0.1, 0.05, 0.2, -0.3, 0.4])
+    x, h = initial_state(eta, nu), 1e-6
+    kinematics = model.derivative(x, np.zeros(6), np.zeros(3))
+    kinematics[7:] = 0.0                                 # hold nu: compare the kinematics only
+    rate = (eta_of(normalize(x + h * kinematics)) - eta_of(normalize(x - h * kinematics))) / (2 * h)
+    assert_allclose(rate, jacobian(eta) @ nu, rtol=1e-6, atol=1e-9)
 
 
 def test_euler_rate_matrix_refuses_the_singularity():

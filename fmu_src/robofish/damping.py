@@ -30,11 +30,6 @@ def hoerner_form_factor(a: float, b: float) -> float:
     return 3.0 * a / b + 4.5 * math.sqrt(b / a) + 21.0 * (b / a) ** 2
 
 
-def laminar_friction_coefficient(speed: float, length: float, viscosity: float) -> float:
-    """Blasius flat-plate C_f = 1.328 / sqrt(Re), Re = |speed| length / viscosity [-]."""
-    return 1.328 / math.sqrt(abs(speed) * length / viscosity)
-
-
 @dataclass(frozen=True)
 class DragModel:
     """Precomputed drag stations of one fish in one water (see the module docstring)."""

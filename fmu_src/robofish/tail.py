@@ -74,11 +74,6 @@ class GaitShape:
     table_scale: tuple[float, ...]     # s [rad]
     table_angle: tuple[float, ...]     # undulation angle at s [rad]
 
-    @property
-    def max_undulation_angle(self) -> float:
-        """Largest undulation angle the joints can make within their angle limit [rad]."""
-        return self.table_angle[-1]
-
     def scale_for(self, undulation_angle: float) -> float:
         """Amplitude scale s that gives `undulation_angle` [rad] (saturates at the maximum)."""
         angles, scales = self.table_angle, self.table_scale
