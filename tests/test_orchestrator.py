@@ -45,7 +45,8 @@ def test_a_bad_step_family_is_refused_with_one_line_and_exit_2(fmu_dir, tmp_path
 
 
 @pytest.mark.parametrize("text, message", [
-    ("", None),
+    ("", r"s.csv: the scenario file is empty"),
+    ("# stop_time = 5\n", None),
     ("# stop_time = 1\nfoo,bar\n1,2\n", r"s.csv:2: the first column must be 'time'"),
     ("time,controller.frequency\n0,1\n0,2\n", r"s.csv:3: time 0 s does not increase"),
     ("time,controller.frequency\n0,nan\n", r"s.csv:2: column controller.frequency: nan is not a finite number"),
