@@ -6,8 +6,9 @@ over minutes (0.1 s), the controller samples at 50 Hz (0.02 s), the tail and the
 body exchange forces and velocities at 100 Hz (0.01 s); inside, the servos take
 2 ms RK4 sub-steps and the body 5 ms ones: coarser sub-steps (5 ms servo, 10 ms body)
 keep the forward run's error but move a zig-zag reversal by a controller sample at
-45 s, after which the run leaves the monolithic reference (docs/performance.md). Gauss-Seidel order: current, controller,
-propulsion, body (each reads what the ones before it produced in the same step).
+45 s, after which the run leaves the monolithic reference (docs/performance.md).
+Gauss-Seidel order: current, controller, propulsion, body (each reads what the ones
+before it produced in the same step).
 The body takes the propulsion's force averaged over its last step (`X_step` ...), so
 it receives the tail's impulse over the step rather than a sample of an oscillating
 force: the coupling error of a held sample is first order in the step, and larger.
