@@ -9,10 +9,8 @@ import sys
 import time
 
 from orchestrator.building import FMU_SRC, SCRIPTS
-from types import SimpleNamespace
-
-from orchestrator.master import RunOptions, resolve_parameters, resolve_steps
-from orchestrator.monolithic import interface_variables
+from orchestrator.master import RunOptions, resolve_steps
+from orchestrator.monolithic import resolve_without_fmus
 from orchestrator.scenario import Scenario
 from orchestrator.system import System
 from orchestrator.units import convert
@@ -24,9 +22,7 @@ def run_in_process(system: System, scenario: Scenario, stop_time: float) -> floa
     if str(FMU_SRC) not in sys.path:
         sys.path.insert(0, str(FMU_SRC))
     steps, base = resolve_steps(system, scenario, RunOptions())
-    kinds = {c.name: c.fmu for c in system.components}
-    instances = {n: SimpleNamespace(name=n, variables=interface_variables(k)) for n, k in kinds.items()}
-    values = resolve_parameters(instances, scenario.parameters, system.driven_inputs(), kinds)
+    instances, values = resolve_without_fmus(system, scenario.parameters)
     for series in scenario.series:
         inst, _, var = series.target.partition(".")
         values[inst][var] = convert(series.origin, float(series.values[0]), series.unit,

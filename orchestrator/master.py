@@ -116,6 +116,26 @@ def resolve_steps(system: System, scenario: Scenario, options: RunOptions) -> tu
     return steps, base
 
 
+@dataclass(frozen=True)
+class Timeline:
+    """The integer tick grid of a run: every time in it is a count of base steps."""
+    stop_time: float
+    steps: dict[str, float]
+    base: float
+    n_ticks: int
+    out_ratio: int         # output interval / base
+
+
+def timeline(system: System, scenario: Scenario, options: RunOptions) -> Timeline:
+    """Stop time, steps and output interval of a run (scenario, then options), checked."""
+    stop_time = options.stop_time if options.stop_time is not None else scenario.stop_time
+    if not (math.isfinite(stop_time) and stop_time > 0.0):
+        raise UserError(f"stop time must be > 0 s, got {stop_time!r}")
+    steps, base = resolve_steps(system, scenario, options)
+    return Timeline(stop_time, steps, base, _ticks(stop_time, base, "stop time"),
+                    _ticks(options.output_interval or scenario.output_interval, base, "output interval"))
+
+
 def _ticks(duration: float, base: float, what: str) -> int:
     """duration / base as an integer, or UserError."""
     n = duration / base
@@ -225,16 +245,11 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
              progress: Callable[[int, int], None] | None = None) -> RunResult:
     """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring."""
     options = options or RunOptions()
-    stop_time = options.stop_time if options.stop_time is not None else scenario.stop_time
-    if not (math.isfinite(stop_time) and stop_time > 0.0):
-        raise UserError(f"stop time must be > 0 s, got {stop_time!r}")
     coupling = options.coupling or scenario.coupling
     if coupling not in COUPLINGS:
         raise UserError(f"coupling must be one of {', '.join(COUPLINGS)}, got '{coupling}'")
-    output_interval = options.output_interval or scenario.output_interval
-    steps, base = resolve_steps(system, scenario, options)
-    n_ticks = _ticks(stop_time, base, "stop time")
-    out_ratio = _ticks(output_interval, base, "output interval")
+    grid = timeline(system, scenario, options)
+    stop_time, steps, base, n_ticks, out_ratio = grid.stop_time, grid.steps, grid.base, grid.n_ticks, grid.out_ratio
 
     load_start = time.perf_counter()
     instance_list, paths = _load(system, Path(fmu_dir))
@@ -243,8 +258,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         inst.step = steps[inst.name]
         inst.ratio = int(round(inst.step / base))
     driven = system.driven_inputs()
-    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven,
-                                {c.name: c.fmu for c in system.components})
+    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven, system.kinds())
 
     # signal vector: every output of every instance, in system order
     columns, units, offset = [], {"time": "s"}, 0

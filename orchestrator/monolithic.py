@@ -34,7 +34,7 @@ from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust
 from robofish.propulsor import propulsor
 
 from .errors import RunError, UserError
-from .master import RunOptions, RunResult, _schedule, _ticks, resolve_parameters, resolve_steps
+from .master import RunOptions, RunResult, _schedule, resolve_parameters, timeline
 from .scenario import Scenario
 from .system import System
 
@@ -77,19 +77,21 @@ def interface_variables(kind: str) -> dict[str, Variable]:
     return {v.name: v for v in rows}
 
 
+def resolve_without_fmus(system: System, parameters: dict) -> tuple[dict, dict[str, dict[str, float]]]:
+    """(instances with their interface variables, instance -> {variable: SI value}): the
+    master's parameter resolution and checks, with robofish.interface for the FMUs."""
+    instances = {name: SimpleNamespace(name=name, variables=interface_variables(kind))
+                 for name, kind in system.kinds().items()}
+    return instances, resolve_parameters(instances, parameters, system.driven_inputs(), system.kinds())
+
+
 def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None) -> RunResult:
     """Run `scenario` as one ODE; same result columns and RunResult as `master.simulate`."""
     options = options or RunOptions()
-    stop_time = options.stop_time if options.stop_time is not None else scenario.stop_time
-    if not (math.isfinite(stop_time) and stop_time > 0.0):
-        raise UserError(f"stop time must be > 0 s, got {stop_time!r}")
-    steps, base = resolve_steps(system, scenario, options)
-    n_ticks = _ticks(stop_time, base, "stop time")
-    out_ratio = _ticks(options.output_interval or scenario.output_interval, base, "output interval")
-    kinds = {c.name: c.fmu for c in system.components}
-    instances = {name: SimpleNamespace(name=name, variables=interface_variables(kind)) for name, kind in kinds.items()}
-    by_kind = {kind: name for name, kind in kinds.items()}
-    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, system.driven_inputs(), kinds)
+    grid = timeline(system, scenario, options)
+    stop_time, steps, base, n_ticks, out_ratio = grid.stop_time, grid.steps, grid.base, grid.n_ticks, grid.out_ratio
+    by_kind = {kind: name for name, kind in system.kinds().items()}
+    instances, values = resolve_without_fmus(system, {**scenario.parameters, **options.parameters})
 
     def params(kind: str) -> dict[str, float]:
         inst = instances[by_kind[kind]]

@@ -52,6 +52,10 @@ class System:
                 return c
         raise KeyError(name)
 
+    def kinds(self) -> dict[str, str]:
+        """instance name -> model identifier."""
+        return {c.name: c.fmu for c in self.components}
+
     def driven_inputs(self) -> dict[str, str]:
         """target -> source of every connection."""
         return {c.target: c.source for c in self.connections}

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .master import RunOptions, simulate
+from .master import RunOptions, resolve_steps, simulate
 from .metrics import BIAS, forward
 from .monolithic import simulate_monolithic
 from .scenario import Scenario
@@ -74,14 +74,12 @@ def study(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions
     reference = simulate_monolithic(system, scenario, options)
     if reference.status != "ok":
         raise RuntimeError(f"{scenario.name}: monolithic reference {reference.status}: {reference.error}")
+    default_steps, _ = resolve_steps(system, scenario, options)
     rows = []
     for coupling in couplings:
         previous = None
         for factor in factors:
-            base_steps = {c.name: c.step for c in system.components}
-            base_steps.update({k: v.value for k, v in scenario.steps.items()})
-            base_steps.update(options.steps)
-            steps = {n: (h / factor if n in SCALED else h) for n, h in base_steps.items()}
+            steps = {n: (h / factor if n in SCALED else h) for n, h in default_steps.items()}
             run = simulate(system, scenario, fmu_dir, RunOptions(
                 stop_time=options.stop_time, steps=steps, parameters=options.parameters, coupling=coupling,
                 output_interval=options.output_interval))
