@@ -19,6 +19,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from robofish.kinematics import rotation_matrix
+from robofish.parameters import Fish
 
 from . import fishdraw
 from .errors import UserError
@@ -68,8 +69,8 @@ class Camera:
         return list(zip((SIZE[0] / 2 + self.scale * sx).tolist(), (SIZE[1] / 2 - self.scale * sy).tolist()))
 
 
-def _frames(data: dict, fish: dict, view: str, window: float) -> Iterator[Image.Image]:
-    joints = len(fishdraw.links(fish))
+def _frames(data: dict, fish: Fish, view: str, window: float) -> Iterator[Image.Image]:
+    joints = len(fish.link_lengths)
     camera = Camera(view, SIZE[0] / window)
     hx, hy = fishdraw.hull_outline(fish)
     zeros = np.zeros_like(hx)
@@ -117,7 +118,7 @@ def _frames(data: dict, fish: dict, view: str, window: float) -> Iterator[Image.
         draw.line(tail_pts[:-1], fill=TAIL, width=3)
         for x, y in tail_pts[:-2]:                        # the servos at the joints (Fig. 6)
             draw.ellipse((x - 2.5, y - 2.5, x + 2.5, y + 2.5), fill=OUTLINE)
-        half = 0.5 * fish["fin_span"]
+        half = 0.5 * fish.fin_span
         fin = np.array([[tx[-2], tx[-1], tx[-1], tx[-2]], [ty[-2], ty[-1], ty[-1], ty[-2]],
                         [-0.3 * half, -half, half, 0.3 * half]])
         if view == "3d":
@@ -141,10 +142,9 @@ def animate(run_dir: Path, view: str = "top", fmt: str = "gif", fps: float = 25.
     run_dir = Path(run_dir)
     frame, _ = read_results(run_dir)
     summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
-    fish = summary.get("fish") or fishdraw.fish_geometry({})
+    fish = fishdraw.run_fish(summary)
     data = frames_of(frame, fps)
-    length = 2 * fishdraw.semi_length(fish) + fishdraw.links(fish).sum() + fish["fin_chord"]
-    frames = _frames(data, fish, view, window=max(1.0, 4.0 * length))
+    frames = _frames(data, fish, view, window=max(1.0, 4.0 * fish.total_length))
     count = len(data["time"])
     if progress:
         from tqdm import tqdm

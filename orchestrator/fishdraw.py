@@ -1,7 +1,7 @@
 """The fish's real geometry for drawing: prolate-ellipsoid hull with its nose (gill
 line), the N tail links at the recorded joint angles and the caudal fin, in the body
 frame and placed in NED. The tail chain is robofish.tail.tail_points, the model's own
-kinematics. Lengths in m, angles in rad; `fish` is the summary's "fish" record."""
+kinematics. Lengths in m, angles in rad; `fish` is a robofish.parameters.Fish."""
 from __future__ import annotations
 
 import math
@@ -18,32 +18,29 @@ def fish_geometry(parameters: dict[str, float]) -> dict[str, float]:
     return {name: float(value) for name, value, _ in flatten(unflatten(Fish, values))}
 
 
-def semi_length(fish: dict) -> float:
-    return 0.5 * (fish["nose_length"] + fish["body_length"])
+def run_fish(summary: dict) -> Fish:
+    """The fish of a run: its summary's "fish" record, or the default fish."""
+    return unflatten(Fish, summary.get("fish") or {})
 
 
-def links(fish: dict) -> np.ndarray:
-    """Tail link lengths [m], link 1 first."""
-    return np.array([fish[f"link_{i}_length"] for i in range(1, 100) if f"link_{i}_length" in fish])
-
-
-def hull_outline(fish: dict, points: int = 48) -> tuple[np.ndarray, np.ndarray]:
+def hull_outline(fish: Fish, points: int = 48) -> tuple[np.ndarray, np.ndarray]:
     """Top-view outline of the hull (x forward, y starboard) [m]."""
     t = np.linspace(0.0, 2.0 * math.pi, points)
-    return semi_length(fish) * np.cos(t), fish["body_radius"] * np.sin(t)
+    return fish.semi_length * np.cos(t), fish.body_radius * np.sin(t)
 
 
-def gill_line(fish: dict) -> tuple[np.ndarray, np.ndarray]:
+def gill_line(fish: Fish) -> tuple[np.ndarray, np.ndarray]:
     """The nose's rear edge across the hull, top view [m]."""
-    a, b = semi_length(fish), fish["body_radius"]
-    x = a - fish["nose_length"]
+    a, b = fish.semi_length, fish.body_radius
+    x = a - fish.nose_length
     half = b * math.sqrt(max(0.0, 1.0 - (x / a) ** 2))
     return np.array([x, x]), np.array([-half, half])
 
 
-def tail_chain(fish: dict, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def tail_chain(fish: Fish, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Joint 0, the link ends and the fin's trailing edge at joint angles theta [m]."""
-    return tail_points(np.asarray(theta, dtype=float), links(fish), fish["fin_chord"], -semi_length(fish))
+    return tail_points(np.asarray(theta, dtype=float), np.asarray(fish.link_lengths), fish.fin_chord,
+                       -fish.semi_length)
 
 
 def to_ned(x_b: np.ndarray, y_b: np.ndarray, x: float, y: float, psi: float) -> tuple[np.ndarray, np.ndarray]:

@@ -94,14 +94,14 @@ def surge_speed(frame, summary: dict, out: Path) -> list[Path]:
 
 
 def _outline_ned(fish: dict, row) -> list[tuple[np.ndarray, np.ndarray]]:
-    theta = [row[f"propulsion.theta_{i}"] for i in range(1, len(fishdraw.links(fish)) + 1)]
+    theta = [row[f"propulsion.theta_{i}"] for i in range(1, len(fish.link_lengths) + 1)]
     place = lambda xb, yb: fishdraw.to_ned(xb, yb, row["body.x"], row["body.y"], row["body.psi"])  # noqa: E731
     return [place(*fishdraw.hull_outline(fish)), place(*fishdraw.tail_chain(fish, theta))]
 
 
 def track(frame, summary: dict, out: Path) -> list[Path]:
     """Top view with the fish drawn every few seconds; manoeuvre distances annotated."""
-    fish = summary.get("fish") or fishdraw.fish_geometry({})
+    fish = fishdraw.run_fish(summary)
     fig, ax = plt.subplots(figsize=(7, 7))
     ax.plot(frame["body.y"], frame["body.x"], lw=0.8, color="tab:blue", label="track (CG)")
     times = frame["time"].to_numpy()
