@@ -142,10 +142,11 @@ class Controller:
         """6-DOF PID with restoring feed-forward (module docstring)."""
         phi, theta, psi = eta[3:]
         j_t = np.zeros((6, 6))
-        j_t[:3, :3] = rotation_matrix(phi, theta, psi).T
+        rot = rotation_matrix(phi, theta, psi)
+        j_t[:3, :3] = rot.T
         j_t[3:, 3:] = euler_rate_matrix(phi, theta).T
         limit = self.settings.track_integral_limit
         self.integral = np.clip(self.integral + self.ki * error * dt, -limit, limit)
-        g_hat = np.array(restoring_force(rotation_matrix(phi, theta, psi)[2], self.model.weight,
+        g_hat = np.array(restoring_force(rot[2], self.model.weight,
                                          self.model.buoyancy, self.model.fish.cb_height))
         return g_hat + j_t @ (self.kp * error + self.integral) - self.kd * nu
