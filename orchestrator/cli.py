@@ -59,6 +59,14 @@ def _progress_bar(quiet: bool):
     return update, bar
 
 
+def _fmu_dir(args: argparse.Namespace) -> Path:
+    """--fmu-dir as given, or build/ after building what is missing or out of date."""
+    if args.fmu_dir:
+        return Path(args.fmu_dir)
+    ensure_built(DEFAULT_BUILD_DIR)
+    return DEFAULT_BUILD_DIR
+
+
 def command_run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     path = find_scenario(args.scenario, SCENARIO_DIR)
@@ -67,9 +75,7 @@ def command_run(args: argparse.Namespace) -> int:
                          steps=dict(_step_option(s) for s in args.step),
                          parameters=dict(parse_assignment(s, "--set") for s in args.set))
     out_dir = prepare(args.out or Path("runs") / (scenario.name + ("_monolithic" if args.monolithic else "")))
-    fmu_dir = Path(args.fmu_dir) if args.fmu_dir else DEFAULT_BUILD_DIR
-    if args.fmu_dir is None and not args.monolithic:
-        ensure_built(fmu_dir)
+    fmu_dir = None if args.monolithic else _fmu_dir(args)
     update, bar = _progress_bar(args.quiet)
     base = {"scenario": {"file": str(path), "name": scenario.name, "description": scenario.description,
                          "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
@@ -137,9 +143,7 @@ def _report(summary: dict, out_dir: Path) -> None:
 
 def command_verify(args: argparse.Namespace) -> int:
     from .verify import markdown, study, write_tables
-    fmu_dir = Path(args.fmu_dir) if args.fmu_dir else DEFAULT_BUILD_DIR
-    if args.fmu_dir is None:
-        ensure_built(fmu_dir)
+    fmu_dir = _fmu_dir(args)
     out_dir = prepare(args.out)
     options = RunOptions(stop_time=args.stop_time)
     tables = []
