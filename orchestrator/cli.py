@@ -14,6 +14,7 @@ writing what it computed. --debug shows the traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -250,5 +251,21 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def exit_without_finalizers(code: int) -> None:
+    """End the process with `code` once its output is flushed, without interpreter
+    finalization: the pythonfmu 0.7.0 libraries the master keeps loaded run their static
+    destructors after Python's and now and then abort the process with 'corrupted
+    double-linked list' (seen here after all work was done; PythonFMU issue #228). Every
+    file a command writes is closed and renamed before this point."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def console() -> None:
+    """Entry point of the `orchestrator` command."""
+    exit_without_finalizers(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -43,3 +43,19 @@ def run_scenario(fmu_dir, tmp_path_factory):
             cache[key] = (code, out, summary)
         return cache[key]
     return run
+
+
+_EXIT = {}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _EXIT["status"] = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """After pytest has printed its summary, end with its exit status and skip interpreter
+    finalization, for the reason in orchestrator.cli.exit_without_finalizers: the FMU
+    libraries this session kept loaded can abort the process in their destructors."""
+    if "status" in _EXIT:
+        from orchestrator.cli import exit_without_finalizers
+        exit_without_finalizers(_EXIT["status"])
