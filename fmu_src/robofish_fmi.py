@@ -20,7 +20,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from robofish.interface import EXTRA_PARAMETERS, RECORDS
+from robofish.interface import COMMUNICATION_STEPS, EXTRA_PARAMETERS, RECORDS
 from robofish.parameters import flatten, unflatten
 
 VERSION = "0.1.0"
@@ -36,7 +36,8 @@ class FishFmu(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=0.01)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0,
+                                                    step_size=COMMUNICATION_STEPS[type(self).__name__])
 
     # --- registration -------------------------------------------------------------
     def declare(self, inputs: Iterable[tuple[str, float, str]], outputs: Iterable[tuple[str, str]]) -> None:

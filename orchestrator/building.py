@@ -5,6 +5,7 @@ pythonfmu 0.7.0 leaves `<ModelStructure><InitialUnknowns>` out, which fmpy's val
 InitialUnknowns (every output, depending on everything) and turns the "[unit]" that
 ends each variable description into an FMI `unit` with its `<UnitDefinitions>` entry.
 An FMU whose sources have not changed since its last build is left as it is.
+`build_all` then writes `fish.ssp` beside the FMUs (orchestrator.ssp).
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ SCRIPTS = {"FishCurrent": "fish_current.py", "FishBody": "fish_body.py",
            "FishPropulsion": "fish_propulsion.py", "FishController": "fish_controller.py"}
 PROJECT_FILES = ("robofish", "robofish_fmi.py")
 HASH_NAME = "resources/source_sha256.txt"
+SSP_NAME = "fish.ssp"
 UNIT = re.compile(r"\[([^\[\]]+)\]\s*$")
 
 
@@ -104,7 +106,8 @@ def validation_problems(fmu: Path) -> list[str]:
 
 
 def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> list[BuiltFmu]:
-    """Build (or keep, when up to date) every FMU into `out_dir`; raise if one is invalid."""
+    """Build (or keep, when up to date) every FMU into `out_dir`, raise if one is invalid;
+    then write the system's SSP there."""
     from fmpy import read_model_description
     from pythonfmu.builder import FmuBuilder
 
@@ -126,6 +129,9 @@ def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> list[Bu
             raise RuntimeError(f"{target}: FMI validation failed: {'; '.join(problems)}")
         variables = len(read_model_description(str(target)).modelVariables)
         built.append(BuiltFmu(name, target, variables, target.stat().st_size, rebuilt))
+    from .ssp import write_ssp
+    from .system import fish_system
+    write_ssp(fish_system(), out_dir, out_dir / SSP_NAME)
     return built
 
 

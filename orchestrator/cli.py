@@ -7,6 +7,8 @@
     orchestrator plot RUN_DIR
     orchestrator animate RUN_DIR [--view top|3d] [--format gif|mp4] [--fps F]
     orchestrator list
+    orchestrator env
+    orchestrator interop [--stop-time T] [--step H] [--fmu-dir DIR]
 
 User errors end in one line on stderr and exit 2; a run that fails exits 1 after
 writing what it computed. --debug shows the traceback.
@@ -191,6 +193,21 @@ def command_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_env(args: argparse.Namespace) -> int:
+    from .hosts import export_lines
+    print("\n".join(export_lines()))
+    return 0
+
+
+def command_interop(args: argparse.Namespace) -> int:
+    from .interop import crosscheck, table
+    if not (args.step > 0 and args.stop_time > args.step):
+        raise UserError(f"interop: need 0 < --step < --stop-time, got {args.step:g} and {args.stop_time:g}")
+    runs = crosscheck(fish_system(), _fmu_dir(args), args.stop_time, args.step)
+    print(table(runs))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="orchestrator", description="Co-simulation of the RoboFish FMUs.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
@@ -232,6 +249,14 @@ def build_parser() -> argparse.ArgumentParser:
     anim.set_defaults(func=command_animate)
     listing = sub.add_parser("list", help="list the scenarios in scenarios/")
     listing.set_defaults(func=command_list)
+    env = sub.add_parser("env", help="print the shell lines a C/C++ host needs to load the FMUs")
+    env.set_defaults(func=command_env)
+    interop = sub.add_parser("interop", help="run the SSP in fmpy.ssp, ecospy, libcosimpy and the ecos program "
+                                             "and compare with the orchestrator")
+    interop.add_argument("--stop-time", type=float, default=10.0, help="simulated time [s] (default 10)")
+    interop.add_argument("--step", type=float, default=0.01, help="the one step of every FMU [s] (default 0.01)")
+    interop.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
+    interop.set_defaults(func=command_interop)
     return parser
 
 

@@ -7,8 +7,10 @@ Algorithm (documented coupling):
 - At tick k the FMUs with k mod R_i = 0 step from t_k to t_k + h_i, in the system's
   order. Before stepping, an FMU's connected inputs are set from the outputs:
   Gauss-Seidel reads the latest outputs (those of FMUs already stepped at this tick
-  included); Jacobi reads the outputs as they were at the start of the tick. Between
-  its steps a slow FMU's outputs are held (zero-order hold) for the fast ones.
+  included, a slow FMU's as soon as it has stepped); Jacobi reads the outputs
+  published by the start of the tick, an FMU's outputs being published when its step
+  ends (at t + h_i), as libcosim's fixed-step algorithm transfers them for nested
+  rates. Between its steps a slow FMU's outputs are held (zero-order hold).
 - Scenario inputs are sampled at each of the FMU's step starts: held between
   breakpoints, or linearly interpolated for `linear` columns.
 - The last step of an FMU whose h_i does not divide the stop time is shortened.
@@ -54,6 +56,7 @@ class RunOptions:
     parameters: dict[str, Value] = field(default_factory=dict)
     coupling: str | None = None
     output_interval: float | None = None
+    zero_start: bool = False     # Jacobi: inputs read 0 until their source's first step ends (fmpy.ssp's start)
 
 
 @dataclass
@@ -248,6 +251,8 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     coupling = options.coupling or scenario.coupling
     if coupling not in COUPLINGS:
         raise UserError(f"coupling must be one of {', '.join(COUPLINGS)}, got '{coupling}'")
+    if options.zero_start and coupling != "jacobi":
+        raise UserError("a zero start (fmpy.ssp's convention) exists only with Jacobi coupling")
     grid = timeline(system, scenario, options)
     stop_time, steps, base, n_ticks, out_ratio = grid.stop_time, grid.steps, grid.base, grid.n_ticks, grid.out_ratio
 
@@ -291,8 +296,8 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     n_rows = n_ticks // out_ratio + 1 + (1 if n_ticks % out_ratio else 0)
     data = np.full((n_rows, len(columns)), np.nan)
     row_ticks = np.zeros(n_rows, dtype=np.int64)
-    signal = np.zeros(len(columns))
-    snapshot = np.zeros(len(columns))
+    signal = np.zeros(len(columns))       # every FMU's latest outputs
+    published = np.zeros(len(columns))    # Jacobi: the outputs of the steps that have ended
     unzip_dirs, status, error, rows, do_steps = [], "ok", None, 0, 0
     sim_start = load_start
     stop = _InterruptFlag()
@@ -328,6 +333,8 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             signal[inst.out_slice] = b.out_view
             buffers[inst.name] = b
         data[0] = signal
+        if not options.zero_start:
+            np.copyto(published, signal)
         rows = 1
         sim_start = time.perf_counter()
         plan = [(inst, buffers[inst.name], np.array(inst.in_sources, dtype=np.intp), len(inst.in_sources))
@@ -337,10 +344,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             if stop.requested:
                 raise KeyboardInterrupt
             t = k * base
-            source = signal
-            if jacobi:
-                np.copyto(snapshot, signal)
-                source = snapshot
+            source = published if jacobi else signal
             for inst, b, sources, n_conn in plan:
                 if k % inst.ratio:
                     continue
@@ -362,11 +366,15 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 slave.fmi2GetReal(slave.component, b.out_vr, b.n_out, b.out_val)
                 signal[inst.out_slice] = b.out_view
                 inst.busy += perf_counter() - started
+            if jacobi:
+                for inst in instance_list:
+                    if (k + 1) % inst.ratio == 0 or k + 1 == n_ticks:
+                        published[inst.out_slice] = signal[inst.out_slice]
             if (k + 1) % out_ratio == 0 or k + 1 == n_ticks:
                 if not np.isfinite(signal).all():
                     bad = columns[int(np.argmin(np.isfinite(signal)))]
                     raise RunError(f"{bad} is not finite at t = {(k + 1) * base:g} s")
-                data[rows] = signal
+                data[rows] = source
                 row_ticks[rows] = k + 1
                 rows += 1
             if progress is not None and k % 1000 == 0:

@@ -1,9 +1,9 @@
 """The fish as one system of FMUs: its components, their default step sizes and the
 connections between them. This is the only place where the wiring is written.
 
-Default communication steps (the paper's multi-rate structure): the current changes
-over minutes (0.1 s), the controller samples at 50 Hz (0.02 s), the tail and the
-body exchange forces and velocities at 100 Hz (0.01 s); inside, the servos take
+Default communication steps (the paper's multi-rate structure) are the FMUs' own
+(`robofish.interface.COMMUNICATION_STEPS`): current 0.1 s, controller 0.02 s, tail and
+body 0.01 s; inside, the servos take
 2 ms RK4 sub-steps and the body 5 ms ones: coarser sub-steps (5 ms servo, 10 ms body)
 keep the forward run's error but move a zig-zag reversal by a controller sample at
 45 s, after which the run leaves the monolithic reference (docs/performance.md).
@@ -16,6 +16,8 @@ force: the coupling error of a held sample is first order in the step, and large
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from robofish.interface import COMMUNICATION_STEPS
 
 SNAME_ETA = ("x", "y", "z", "phi", "theta", "psi")
 SNAME_NU = ("u", "v", "w", "p", "q", "r")
@@ -65,13 +67,17 @@ def _links(source: str, target: str, pairs) -> list[Connection]:
     return [Connection(f"{source}.{a}", f"{target}.{b}") for a, b in pairs]
 
 
+def _component(name: str, fmu: str, description: str) -> Component:
+    return Component(name, fmu, COMMUNICATION_STEPS[fmu], description)
+
+
 def fish_system() -> System:
     """The robotic fish: current, controller, propulsion and body."""
     components = (
-        Component("current", "FishCurrent", 0.1, "ocean current in NED"),
-        Component("controller", "FishController", 0.02, "guidance and control"),
-        Component("propulsion", "FishPropulsion", 0.01, "servos, tail and caudal-fin thrust"),
-        Component("body", "FishBody", 0.01, "6-DOF body dynamics and kinematics"),
+        _component("current", "FishCurrent", "ocean current in NED"),
+        _component("controller", "FishController", "guidance and control"),
+        _component("propulsion", "FishPropulsion", "servos, tail and caudal-fin thrust"),
+        _component("body", "FishBody", "6-DOF body dynamics and kinematics"),
     )
     connections = (
         _links("current", "body", [(f"current_{c}", f"current_{c}") for c in ("north", "east", "down")])

@@ -32,6 +32,10 @@ EXTRA_PARAMETERS = {
     "FishBody": [("max_substep", 0.005, "longest RK4 sub-step inside a communication step [s]")],
     "FishPropulsion": [("max_substep", 0.002, "longest RK4 sub-step of the servo dynamics [s]")],
     "FishController": [], "FishCurrent": []}
+# Communication step each FMU is made for [s] (its DefaultExperiment stepSize, the
+# orchestrator's default and the SSP's step-size hint): the current changes over
+# minutes, the controller samples at 50 Hz, tail and body exchange forces at 100 Hz.
+COMMUNICATION_STEPS = {"FishCurrent": 0.1, "FishController": 0.02, "FishPropulsion": 0.01, "FishBody": 0.01}
 MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track [1]"
 SEED_DESCRIPTION = "seed of the Gauss-Markov noise [1]"
 
