@@ -1,0 +1,112 @@
+"""Pictures of a video analysis, so that a person can judge the tracking: the tail-tip
+signal and tail angle with the cycles found, the spectrum, a contact sheet of frames
+with the detection drawn on them, and an overlay video."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .kinematics import measure
+
+GREEN, RED, BLUE, YELLOW, MAGENTA = (60, 200, 60), (40, 40, 230), (230, 120, 30), (30, 220, 230), (220, 60, 220)
+
+
+def signal_figures(out_dir: Path, times, tip, angle, cycles, report: dict) -> None:
+    """tail_signal.png and spectrum.png."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    a.plot(times, tip, lw=1)
+    a.set_ylabel("tail-tip lateral [px]")
+    b.plot(times, np.degrees(angle), lw=1)
+    for level in (-1, 1):
+        b.axhline(level * report["undulation_angle_deg"] + np.degrees(angle.mean()), color="k", ls=":", lw=0.8)
+    for t in cycles.crossings:
+        for ax in (a, b):
+            ax.axvline(t, color="0.8", lw=0.6)
+    b.set_ylabel("tail angle [deg]")
+    b.set_xlabel("time [s]")
+    a.set_title(f"{report['tail_beat_frequency_hz']:.3f} Hz, undulation angle {report['undulation_angle_deg']:.1f} deg, "
+                f"{cycles.cycles} cycles (grey: upward zero crossings)")
+    fig.tight_layout()
+    fig.savefig(out_dir / "tail_signal.png", dpi=110)
+    plt.close(fig)
+    freqs, spectrum = cycles.spectrum
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(freqs, spectrum / spectrum.max(), lw=1)
+    ax.axvline(report["tail_beat_frequency_hz"], color="r", ls="--", lw=0.8)
+    ax.set_xlim(0, min(freqs[-1], 6 * report["tail_beat_frequency_hz"]))
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("|tail-tip spectrum| [1]")
+    ax.set_title(f"spectral peak {report['tail_beat_frequency_hz']:.3f} Hz, "
+                 f"zero crossings {report['tail_beat_frequency_zero_crossing_hz']:.3f} Hz")
+    fig.tight_layout()
+    fig.savefig(out_dir / "spectrum.png", dpi=110)
+    plt.close(fig)
+
+
+def annotate(frame: np.ndarray, mask, line, settings) -> np.ndarray:
+    """A colour copy of `frame` with the outline (green), midline (red), head (blue),
+    body axis (yellow), tail joint and tip (magenta)."""
+    image = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+    if line is None:
+        cv2.putText(image, "no fish", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.6, RED, 1)
+        return image
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    cv2.drawContours(image, contours, -1, GREEN, 1)
+    pts = np.round(line.points).astype(np.int32)
+    cv2.polylines(image, [pts], False, RED, 1)
+    m = measure(mask, line, settings.head_fraction, settings.pivot_fraction)
+    head = line.points[0]
+    axis = np.array([math.cos(m.axis_angle), -math.sin(m.axis_angle)])
+    cv2.line(image, tuple(np.round(head).astype(int)), tuple(np.round(head - axis * line.length).astype(int)), YELLOW, 1)
+    s = np.linspace(0, 1, len(line.points))
+    pivot = np.array([np.interp(settings.pivot_fraction, s, line.points[:, k]) for k in (0, 1)])
+    cv2.line(image, tuple(np.round(pivot).astype(int)), tuple(pts[-1]), MAGENTA, 1)
+    cv2.circle(image, tuple(pts[0]), 3, BLUE, -1)
+    cv2.circle(image, tuple(pts[-1]), 2, MAGENTA, -1)
+    return image
+
+
+def _frame_at(footage, roi, indices):
+    wanted = set(indices)
+    for i, frame in enumerate(footage.frames(roi)):
+        if i in wanted:
+            yield i, frame
+
+
+def contact_sheet(path: Path, footage, roi, masks, lines, valid, settings, tiles: int = 12) -> None:
+    """12 frames spread over the video, each cropped around the fish, annotated."""
+    picks = [valid[int(k)] for k in np.linspace(0, len(valid) - 1, min(tiles, len(valid)))]
+    size = 200
+    sheet = np.full((size * 3, size * 4, 3), 255, np.uint8)
+    for n, (i, frame) in enumerate(_frame_at(footage, roi, picks)):
+        image = annotate(frame, masks[i], lines[i], settings)
+        centre = lines[i].points.mean(axis=0)
+        half = int(max(0.75 * lines[i].length, 40))
+        x0, y0 = int(centre[0]) - half, int(centre[1]) - half
+        padded = cv2.copyMakeBorder(image, half, half, half, half, cv2.BORDER_CONSTANT, value=(255, 255, 255))
+        crop = padded[y0 + half:y0 + 3 * half, x0 + half:x0 + 3 * half]
+        tile = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
+        cv2.putText(tile, f"frame {i}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
+        r, c = divmod(n, 4)
+        sheet[r * size:(r + 1) * size, c * size:(c + 1) * size] = tile
+    cv2.imwrite(str(path), sheet)
+
+
+def overlay(path: Path, footage, roi, masks, lines, valid, settings) -> None:
+    """Every frame annotated, as an mp4."""
+    writer = None
+    for i, frame in enumerate(footage.frames(roi)):
+        image = annotate(frame, masks[i], lines[i], settings)
+        if writer is None:
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), footage.fps,
+                                     (image.shape[1], image.shape[0]))
+        writer.write(image)
+    if writer is not None:
+        writer.release()

@@ -1,0 +1,91 @@
+"""Reading footage: a video file OpenCV decodes (mp4, avi, mov, ...) or an image
+sequence (a folder of images, or a glob pattern), as grey frames, any number of times
+(the analysis reads twice: background model, then tracking)."""
+from __future__ import annotations
+
+import glob
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import cv2
+import numpy as np
+
+from ..errors import UserError
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
+
+
+@dataclass(frozen=True)
+class Footage:
+    """Where the frames come from, and how many, how large and how fast."""
+    source: str
+    video: Path | None           # a video file, or None for an image sequence
+    images: tuple[Path, ...]     # the image sequence, in order
+    count: int
+    width: int
+    height: int
+    fps: float
+
+    def frames(self, roi: tuple[int, int, int, int] | None = None) -> Iterator[np.ndarray]:
+        """Every frame, grey uint8, cropped to roi (x, y, w, h) if given."""
+        crop = (slice(None), slice(None)) if roi is None else (slice(roi[1], roi[1] + roi[3]),
+                                                               slice(roi[0], roi[0] + roi[2]))
+        if self.video is not None:
+            capture = cv2.VideoCapture(str(self.video))
+            try:
+                while True:
+                    ok, image = capture.read()
+                    if not ok:
+                        return
+                    yield _grey(image)[crop]
+            finally:
+                capture.release()
+        for path in self.images:
+            image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+            if image is None:
+                raise UserError(f"{path}: not a readable image")
+            yield image[crop]
+
+
+def _grey(image: np.ndarray) -> np.ndarray:
+    return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
+def open_footage(source: str, fps: float | None = None) -> Footage:
+    """The footage at `source` (video file, folder of images or glob); UserError if unusable."""
+    path = Path(source)
+    if any(ch in source for ch in "*?["):
+        images = tuple(Path(p) for p in sorted(glob.glob(source)) if Path(p).suffix.lower() in IMAGE_SUFFIXES)
+        if not images:
+            raise UserError(f"{source}: no images match this pattern")
+        return _sequence(source, images, fps)
+    if path.is_dir():
+        images = tuple(sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES))
+        if not images:
+            raise UserError(f"{source}: the folder holds no images ({', '.join(sorted(IMAGE_SUFFIXES))})")
+        return _sequence(source, images, fps)
+    if not path.is_file():
+        raise UserError(f"{source}: no such file or folder")
+    capture = cv2.VideoCapture(str(path))
+    ok, image = capture.read() if capture.isOpened() else (False, None)
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) if ok else 0
+    native = capture.get(cv2.CAP_PROP_FPS) if ok else 0.0
+    capture.release()
+    if not ok:
+        raise UserError(f"{source}: not a readable video (OpenCV cannot decode it)")
+    rate = fps or native
+    if not rate or not rate > 0:
+        raise UserError(f"{source}: the video states no frame rate; give --fps")
+    if count <= 0:      # some containers do not say: count by reading
+        count = sum(1 for _ in Footage(source, path, (), 0, 0, 0, rate).frames())
+    return Footage(source, path, (), count, image.shape[1], image.shape[0], float(rate))
+
+
+def _sequence(source: str, images: tuple[Path, ...], fps: float | None) -> Footage:
+    if not fps or not fps > 0:
+        raise UserError(f"{source}: an image sequence has no frame rate; give --fps")
+    first = cv2.imread(str(images[0]), cv2.IMREAD_GRAYSCALE)
+    if first is None:
+        raise UserError(f"{images[0]}: not a readable image")
+    return Footage(source, None, images, len(images), first.shape[1], first.shape[0], float(fps))

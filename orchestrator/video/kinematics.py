@@ -1,0 +1,168 @@
+"""Swimming kinematics from midlines: per frame the body axis (from the head segment),
+the tail tip's lateral displacement and the tail angle; over the video the tail-beat
+frequency, amplitude, undulation angle, body wave and speed, each with an uncertainty.
+
+Definitions (image pixels, frame times in s):
+- body axis: the principal direction of the fish's pixels in the head segment
+  (those nearest the first `head_fraction` of the midline), pointing to the snout;
+  its origin is their centroid; lateral = the signed distance from that axis;
+- tail angle: the direction from the midline point at `pivot_fraction` of the length
+  (the first tail joint: the paper's undulation angle is measured there, from the body
+  centre line to the tail tip) to the tail tip, against the backward body axis;
+- undulation angle: half the peak-to-peak tail angle of each tail-beat cycle (cycles
+  between upward zero crossings of the detrended tail angle), averaged;
+- tail amplitude: peak-to-peak lateral displacement of the tip per cycle, averaged;
+- frequency: the peak of the Hann-windowed, zero-padded spectrum of the detrended tip
+  displacement (parabolic interpolation), and 1 / mean period between zero crossings;
+  its uncertainty is the larger of the two estimates' difference and the zero-crossing
+  standard error;
+- body wave: the phase of each midline point's lateral motion at the tail-beat
+  frequency grows along the body; a line fitted to it where the motion is at least a
+  quarter of the tip's gives the wave number k, wavelength 2 pi / k, speed f 2 pi / k.
+Uncertainties are standard errors over cycles (std / sqrt(n)) unless said otherwise.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import detrend
+
+from ..errors import UserError
+from .midline import Midline, head_axis
+
+
+@dataclass(frozen=True)
+class FrameMeasure:
+    """One frame's measurements [px, rad]."""
+    axis_angle: float            # body axis direction in the image, atan2(-dy, dx) (0 = right, + = up)
+    tip_lateral: float
+    tail_angle: float
+    lateral: np.ndarray          # every midline point's lateral displacement
+
+
+def measure(mask: np.ndarray, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
+    """Body axis, tip displacement and tail angle of a head-first midline in `mask`."""
+    pts = line.points
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]) / max(line.length, 1e-9)
+    centre, forward = head_axis(mask, line, head_fraction)
+    normal = np.array([-forward[1], forward[0]])
+    lateral = (pts - centre) @ normal
+    pivot = np.array([np.interp(pivot_fraction, s, pts[:, k]) for k in (0, 1)])
+    rel = pts[-1] - pivot
+    tail_angle = math.atan2(float(rel @ normal), float(rel @ -forward))
+    return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral)
+
+
+def _mean_sem(values: np.ndarray) -> tuple[float, float | None]:
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2:
+        return float(values.mean()), None
+    return float(values.mean()), float(values.std(ddof=1) / math.sqrt(len(values)))
+
+
+def spectral_frequency(signal: np.ndarray, fps: float, pad: int = 8) -> tuple[float, np.ndarray, np.ndarray]:
+    """Peak frequency of `signal` [Hz] (parabolic interpolation), with the spectrum (f, |X|)."""
+    n = len(signal)
+    spectrum = np.abs(np.fft.rfft(signal * np.hanning(n), pad * n))
+    freqs = np.fft.rfftfreq(pad * n, 1.0 / fps)
+    low = freqs > 1.5 / (n / fps)                   # at least 1.5 cycles in the record
+    k = int(np.argmax(np.where(low, spectrum, 0.0)))
+    if 0 < k < len(spectrum) - 1:
+        a, b, c = np.log(spectrum[k - 1:k + 2] + 1e-300)
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+        return float(freqs[k] + shift * (freqs[1] - freqs[0])), freqs, spectrum
+    return float(freqs[k]), freqs, spectrum
+
+
+def upward_crossings(times: np.ndarray, signal: np.ndarray) -> np.ndarray:
+    """Times where `signal` crosses zero upwards (linear interpolation) [s]."""
+    idx = np.nonzero((signal[:-1] < 0) & (signal[1:] >= 0))[0]
+    frac = -signal[idx] / (signal[idx + 1] - signal[idx])
+    return times[idx] + frac * (times[idx + 1] - times[idx])
+
+
+@dataclass(frozen=True)
+class Cycles:
+    """The tail-beat figures of a video, in pixels and degrees."""
+    frequency_spectral_hz: float
+    frequency_zero_crossing_hz: float
+    frequency_zero_crossing_sem_hz: float | None
+    frequency_uncertainty_hz: float
+    cycles: int
+    undulation_angle_deg: float
+    undulation_angle_sem_deg: float | None
+    tail_amplitude_px: float
+    tail_amplitude_sem_px: float | None
+    wavelength_px: float | None
+    wavelength_sem_px: float | None
+    spectrum: tuple[np.ndarray, np.ndarray]
+    crossings: np.ndarray
+    detrended_tip: np.ndarray
+    detrended_angle: np.ndarray
+
+
+def cycle_figures(times: np.ndarray, tip: np.ndarray, angle: np.ndarray, lateral: np.ndarray,
+                  fps: float) -> Cycles:
+    """Figures over the whole record; `lateral` (frames, points). UserError if it holds
+    less than one tail beat."""
+    tip_d, angle_d = detrend(tip), detrend(angle)
+    crossings = upward_crossings(times, angle_d)
+    if len(crossings) < 2:
+        raise UserError(f"too few frames for one tail beat: {len(times)} frames ({times[-1] - times[0]:.2f} s) "
+                        f"hold {len(crossings)} upward zero crossing(s) of the tail angle, one beat needs 2")
+    f_spec, freqs, spectrum = spectral_frequency(tip_d, fps)
+    periods = np.diff(crossings)
+    f_zc, sem_period = _mean_sem(periods)
+    f_zc = 1.0 / f_zc
+    sem_zc = None if sem_period is None else sem_period * f_zc ** 2
+    amplitudes, angles = [], []
+    for a, b in zip(crossings[:-1], crossings[1:]):
+        inside = (times >= a) & (times <= b)
+        amplitudes.append(np.ptp(tip_d[inside]))
+        angles.append(0.5 * np.ptp(angle[inside]))
+    amp, amp_sem = _mean_sem(np.array(amplitudes))
+    ang, ang_sem = _mean_sem(np.degrees(angles))
+    wavelength, wavelength_sem = body_wavelength(times, lateral, f_spec)
+    return Cycles(f_spec, f_zc, sem_zc, max(abs(f_spec - f_zc), sem_zc or 0.0), len(periods), ang, ang_sem,
+                  amp, amp_sem, wavelength, wavelength_sem, (freqs, spectrum), crossings, tip_d, angle_d)
+
+
+def body_wavelength(times: np.ndarray, lateral: np.ndarray, frequency: float,
+                    arc: np.ndarray | None = None) -> tuple[float | None, float | None]:
+    """Wavelength of the body wave [in units of `arc`, default midline point spacing
+    over a unit length] and its standard error, or (None, None) without a clear wave."""
+    n_points = lateral.shape[1]
+    arc = np.linspace(0.0, 1.0, n_points) if arc is None else arc
+    phasor = (detrend(lateral, axis=0) * np.exp(-2j * math.pi * frequency * times)[:, None]).mean(axis=0)
+    amplitude = np.abs(phasor)
+    moving = amplitude >= 0.25 * amplitude[-1]
+    first = int(np.argmax(moving))
+    if not moving[first:].all() or n_points - first < 4:
+        return None, None
+    phase = np.unwrap(np.angle(phasor[first:]))
+    s = arc[first:]
+    slope, intercept = np.polyfit(s, phase, 1)
+    residual = phase - (slope * s + intercept)
+    if abs(slope) < 1e-9:
+        return None, None
+    se = math.sqrt(residual @ residual / max(len(s) - 2, 1) / ((s - s.mean()) @ (s - s.mean())))
+    wavelength = 2 * math.pi / abs(slope)
+    return float(wavelength), float(wavelength * se / abs(slope))
+
+
+def swimming_speed(times: np.ndarray, centroids: np.ndarray) -> tuple[float, float]:
+    """Speed of the centroid [px/s] from a straight-line fit, and its standard error."""
+    if len(times) < 3:
+        return float("nan"), float("nan")
+    design = np.column_stack([times, np.ones_like(times)])
+    speeds, variances = [], []
+    for k in (0, 1):
+        coef, res, *_ = np.linalg.lstsq(design, centroids[:, k], rcond=None)
+        sigma2 = float(res[0]) / (len(times) - 2) if len(res) else 0.0
+        speeds.append(coef[0])
+        variances.append(sigma2 / ((times - times.mean()) @ (times - times.mean())))
+    speed = math.hypot(*speeds)
+    se = math.sqrt(sum(v * (c / speed) ** 2 for v, c in zip(variances, speeds))) if speed > 0 else 0.0
+    return speed, se

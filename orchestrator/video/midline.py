@@ -1,0 +1,136 @@
+"""The fish's midline from its mask: skeleton, its longest path, extended to the
+outline at both ends, smoothed and resampled by arc length; the local width from the
+distance transform (used to tell the head, the wider end, from the tail)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+from skimage.morphology import skeletonize
+
+PAD = 2
+NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+
+
+@dataclass(frozen=True)
+class Midline:
+    """Midline points (n, 2) as image (x, y) [px] from one end to the other, and the
+    body width at each [px]."""
+    points: np.ndarray
+    width: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+    def reversed(self) -> "Midline":
+        return Midline(self.points[::-1].copy(), self.width[::-1].copy())
+
+
+def _longest_path(skeleton: np.ndarray) -> np.ndarray:
+    """Pixels (row, col) of the longest geodesic path through the skeleton."""
+    rows, cols = np.nonzero(skeleton)
+    index = -np.ones(skeleton.shape, dtype=np.int64)
+    index[rows, cols] = np.arange(len(rows))
+    src, dst, weight = [], [], []
+    h, w = skeleton.shape
+    for dr, dc in NEIGHBOURS:
+        r2, c2 = rows + dr, cols + dc
+        ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
+        ok[ok] = index[r2[ok], c2[ok]] >= 0
+        src.append(np.nonzero(ok)[0])
+        dst.append(index[r2[ok], c2[ok]])
+        weight.append(np.full(ok.sum(), np.hypot(dr, dc)))
+    graph = coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))),
+                       shape=(len(rows), len(rows))).tocsr()
+    first = dijkstra(graph, indices=0)
+    a = int(np.argmax(np.where(np.isfinite(first), first, -1)))
+    dist, pred = dijkstra(graph, indices=a, return_predecessors=True)
+    b = int(np.argmax(np.where(np.isfinite(dist), dist, -1)))
+    path = [b]
+    while path[-1] != a:
+        path.append(int(pred[path[-1]]))
+    return np.column_stack([rows[path], cols[path]]).astype(float)
+
+
+def _extend(path: np.ndarray, mask: np.ndarray, reach: int = 6) -> np.ndarray:
+    """Continue the path's last point along its end direction to the mask's edge."""
+    end = path[-1]
+    direction = end - path[max(0, len(path) - 1 - reach)]
+    norm = np.linalg.norm(direction)
+    if norm == 0:
+        return path
+    direction /= norm
+    extra, point = [], end.copy()
+    h, w = mask.shape
+    while True:
+        point = point + 0.5 * direction
+        r, c = int(round(point[0])), int(round(point[1]))
+        if not (0 <= r < h and 0 <= c < w) or not mask[r, c]:
+            break
+        extra.append(point.copy())
+    return np.vstack([path, *extra]) if extra else path
+
+
+def _resample(path: np.ndarray, n: int) -> np.ndarray:
+    """n points equally spaced in arc length along `path` (after a light smoothing)."""
+    if len(path) >= 7:
+        kernel = np.ones(5) / 5
+        smooth = np.column_stack([np.convolve(np.pad(path[:, k], 2, mode="edge"), kernel, "valid") for k in (0, 1)])
+        smooth[0], smooth[-1] = path[0], path[-1]       # keep the extended tips
+        path = smooth
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    target = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(target, s, path[:, 0]), np.interp(target, s, path[:, 1])])
+
+
+def find_midline(mask: np.ndarray, n: int = 21) -> Midline | None:
+    """The midline of the mask's shape, or None if the shape has no usable skeleton."""
+    ys, xs = np.nonzero(mask)
+    y0, x0 = max(0, ys.min() - PAD), max(0, xs.min() - PAD)
+    crop = mask[y0:ys.max() + PAD + 1, x0:xs.max() + PAD + 1].astype(bool)
+    skeleton = skeletonize(crop)
+    if skeleton.sum() < 3:
+        return None
+    path = _longest_path(skeleton)
+    path = _extend(_extend(path, crop)[::-1], crop)[::-1]
+    rc = _resample(path, n)
+    distance = cv2.distanceTransform(crop.astype(np.uint8), cv2.DIST_L2, 3)
+    r = np.clip(np.round(rc[:, 0]).astype(int), 0, crop.shape[0] - 1)
+    c = np.clip(np.round(rc[:, 1]).astype(int), 0, crop.shape[1] - 1)
+    return Midline(np.column_stack([rc[:, 1] + x0, rc[:, 0] + y0]), 2.0 * distance[r, c])
+
+
+def head_first_score(line: Midline) -> float:
+    """> 0 when the first end is the head: the front 10-40 % of the length is wider
+    than the back 60-90 % (a fish is widest in its front half)."""
+    n = len(line.width)
+    front = line.width[int(0.1 * n):max(int(0.4 * n), int(0.1 * n) + 1)].mean()
+    back = line.width[int(0.6 * n):max(int(0.9 * n), int(0.6 * n) + 1)].mean()
+    return float(front - back)
+
+
+def head_axis(mask: np.ndarray, line: Midline, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and unit forward direction (x, y) of the head segment: the principal axis
+    of the mask pixels within `fraction` of the length behind the snout, the cut made
+    square to the axis (found twice, starting from the midline's head chord). The
+    skeleton bends near the ends and with the tail; a rigid head's pixels do not."""
+    ys, xs = np.nonzero(mask)
+    pixels = np.column_stack([xs, ys]).astype(float)
+    snout = line.points[0]
+    k = max(1, int(round(fraction * (len(line.points) - 1))))
+    forward = snout - line.points[k]
+    forward /= max(np.linalg.norm(forward), 1e-9)
+    centre = snout
+    for _ in range(2):
+        behind = (snout - pixels) @ forward
+        head = pixels[(behind >= 0) & (behind <= fraction * line.length)]
+        if len(head) < 3:
+            break
+        centre = head.mean(axis=0)
+        _, _, vt = np.linalg.svd(head - centre, full_matrices=False)
+        forward = vt[0] if np.dot(vt[0], snout - centre) >= 0 else -vt[0]
+    return centre, forward

@@ -1,0 +1,197 @@
+"""Synthetic top-view (dorsal) footage of a simulated run, for testing the video analysis
+and for showing runs: `orchestrator render-video RUN_DIR`.
+
+A fixed camera looks straight down (north up, east right). The fish is its real
+silhouette: the prolate hull of its record, the tail links at the recorded joint angles
+(a tapering peduncle) and the caudal fin seen edge-on (fishdraw, the model's own tail
+kinematics). Options add what real footage has: a textured bottom, a slow lighting
+drift (gain and gradient), sensor noise and blur. Beside the video, `<video>.truth.json`
+holds what the analysis should find, computed from the joint angles (not the images).
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy.ndimage import gaussian_filter
+
+from .. import fishdraw
+from ..animate import frames_of
+from ..errors import UserError
+from ..rundir import read_results
+
+SUPERSAMPLE = 4            # the silhouette is drawn at 4x and averaged down (anti-aliasing)
+FISH_GREY, BOTTOM_GREY = 55.0, 175.0
+
+
+@dataclass(frozen=True)
+class Look:
+    """How the footage looks."""
+    width: int = 640
+    height: int = 480
+    fps: float = 25.0
+    scale: float | None = None       # px/m; None: fit the track into the frame
+    noise: float = 0.0               # sensor noise, standard deviation [grey levels of 255]
+    blur: float = 0.0                # Gaussian blur, standard deviation [px]
+    texture: float = 0.0             # bottom texture, standard deviation [grey levels]
+    lighting_drift: float = 0.0      # peak relative change of the illumination over the video [1]
+    seed: int = 0
+
+
+def tail_angle_truth(fish, theta: np.ndarray) -> np.ndarray:
+    """Angle of the trailing edge seen from the first tail joint, against the body axis,
+    for each row of joint angles `theta` (n, links) [rad]."""
+    angles = np.empty(len(theta))
+    for i, row in enumerate(theta):
+        x, y = fishdraw.tail_chain(fish, row)
+        angles[i] = math.atan2(y[-1] - y[0], -(x[-1] - x[0]))
+    return angles
+
+
+def silhouette(fish, theta: np.ndarray, to_pixels) -> list[np.ndarray]:
+    """Polygons (pixel coordinates) of the fish: hull, then the tapering tail."""
+    hx, hy = fishdraw.hull_outline(fish, 64)
+    x, y = fishdraw.tail_chain(fish, theta)
+    points = np.column_stack([x, y])
+    tangents = np.gradient(points, axis=0)
+    normals = np.column_stack([-tangents[:, 1], tangents[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    # half-width: 55 % of the hull radius at the peduncle down to 12 % at the fin's edge
+    half = fish.body_radius * np.linspace(0.55, 0.12, len(points))[:, None]
+    left, right = points + half * normals, points - half * normals
+    tail = np.vstack([left, right[::-1]])
+    return [to_pixels(hx, hy), to_pixels(tail[:, 0], tail[:, 1])]
+
+
+class _Camera:
+    """NED (north, east) [m] -> supersampled pixel coordinates, fixed over the video."""
+
+    def __init__(self, look: Look, north: np.ndarray, east: np.ndarray, fish_length: float):
+        self.centre = ((north.min() + north.max()) / 2, (east.min() + east.max()) / 2)
+        if look.scale is not None:
+            self.scale = look.scale
+        else:
+            span_n = north.max() - north.min() + 1.5 * fish_length
+            span_e = east.max() - east.min() + 1.5 * fish_length
+            self.scale = 0.9 * min(look.height / span_n, look.width / span_e)
+        self.look = look
+
+    def __call__(self, north: np.ndarray, east: np.ndarray) -> np.ndarray:
+        col = self.look.width / 2 + (east - self.centre[1]) * self.scale
+        row = self.look.height / 2 - (north - self.centre[0]) * self.scale
+        return np.column_stack([col, row]) * SUPERSAMPLE
+
+
+def _bottom(look: Look, rng: np.random.Generator) -> np.ndarray:
+    """The static bottom: flat grey plus a smooth gravel-like texture."""
+    base = np.full((look.height, look.width), BOTTOM_GREY)
+    if look.texture > 0:
+        grain = gaussian_filter(rng.standard_normal((look.height, look.width)), 2.0)
+        blotch = gaussian_filter(rng.standard_normal((look.height, look.width)), 12.0)
+        texture = grain / grain.std() + 0.7 * blotch / blotch.std()
+        base += look.texture * texture / texture.std()
+    return base
+
+
+def _illumination(look: Look, t: float, duration: float) -> np.ndarray:
+    """Gain over the frame at time t: slow global change and a drifting left-right gradient."""
+    if look.lighting_drift == 0:
+        return np.ones((1, 1))
+    phase = 2 * math.pi * t / max(duration, 1e-9)
+    ramp = np.linspace(-1.0, 1.0, look.width)[None, :]
+    return 1.0 + look.lighting_drift * (0.6 * math.sin(phase) + 0.4 * ramp * math.cos(phase))
+
+
+class Scene:
+    """A run's window as footage: `truth` (what the analysis should find, from the
+    joint angles and the commands) and `frames()` (time [s], grey uint8 image)."""
+
+    def __init__(self, run_dir: Path, look: Look, start: float = 0.0, duration: float | None = None):
+        frame, _ = read_results(run_dir)
+        summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
+        self.fish, self.look = fishdraw.run_fish(summary), look
+        data = frames_of(frame, look.fps)
+        keep = data["time"] >= start - 1e-9
+        if duration is not None:
+            keep &= data["time"] <= start + duration + 1e-9
+        if keep.sum() < 2:
+            raise UserError(f"{run_dir}: no frames between {start:g} s and the end of the run")
+        self.theta = np.column_stack([data[c][keep] for c in sorted(c for c in data if c.startswith("propulsion.theta_"))])
+        self.north, self.east, self.psi = data["body.x"][keep], data["body.y"][keep], data["body.psi"][keep]
+        self.times = data["time"][keep]
+        self.camera = _Camera(look, self.north, self.east, self.fish.total_length)
+        frequency = frame["controller.tail_frequency"].to_numpy() if "controller.tail_frequency" in frame else None
+        self.truth = {
+            "tail_beat_frequency_hz": None if frequency is None else float(np.median(frequency[len(frequency) // 2:])),
+            "undulation_angle_deg": math.degrees(0.5 * np.ptp(tail_angle_truth(self.fish, self.theta))),
+            "scale_px_per_m": self.camera.scale, "fish_length_m": self.fish.total_length,
+            "fish_length_px": self.fish.total_length * self.camera.scale, "frames": int(len(self.times)),
+            "fps": look.fps, "start_s": float(self.times[0]), "look": asdict(look)}
+
+    def frames(self):
+        look, camera, times = self.look, self.camera, self.times
+        rng = np.random.default_rng(look.seed)
+        bottom = _bottom(look, rng)
+        big = (look.height * SUPERSAMPLE, look.width * SUPERSAMPLE)
+        for i, t in enumerate(times):
+            mask = np.zeros(big, np.uint8)
+            place = lambda xb, yb: camera(*fishdraw.to_ned(xb, yb, self.north[i], self.east[i], self.psi[i]))  # noqa: E731
+            for polygon in silhouette(self.fish, self.theta[i], place):
+                cv2.fillPoly(mask, [np.round(polygon).astype(np.int32)], 255)
+            cover = cv2.resize(mask, (look.width, look.height), interpolation=cv2.INTER_AREA) / 255.0
+            image = (bottom * (1 - cover) + FISH_GREY * cover) * _illumination(look, t - times[0], times[-1] - times[0])
+            if look.blur > 0:
+                image = cv2.GaussianBlur(image, (0, 0), look.blur)
+            if look.noise > 0:
+                image = image + rng.normal(0.0, look.noise, image.shape)
+            yield t, np.clip(np.round(image), 0, 255).astype(np.uint8)
+
+
+def write_video(path: Path, frames, fps: float, size: tuple[int, int]) -> int:
+    """Write grey frames to an mp4/avi (OpenCV) or a folder of PNGs; returns the count."""
+    path = Path(path)
+    if path.suffix.lower() in (".mp4", ".avi", ".mov"):
+        fourcc = cv2.VideoWriter_fourcc(*("MJPG" if path.suffix.lower() == ".avi" else "mp4v"))
+        writer = cv2.VideoWriter(str(path), fourcc, fps, size, False)
+        if not writer.isOpened():
+            raise UserError(f"{path}: OpenCV cannot write this video format")
+        count = 0
+        for _, image in frames:
+            writer.write(image)
+            count += 1
+        writer.release()
+        return count
+    if path.suffix:
+        raise UserError(f"{path}: write .mp4, .avi, .mov or a folder for PNG frames")
+    path.mkdir(parents=True, exist_ok=True)
+    count = 0
+    for _, image in frames:
+        cv2.imwrite(str(path / f"frame_{count:05d}.png"), image)
+        count += 1
+    return count
+
+
+def render_video(run_dir: Path, out: Path | None, look: Look, start: float = 0.0,
+                 duration: float | None = None) -> tuple[Path, dict]:
+    """Render `run_dir` to `out` (default RUN_DIR/footage.mp4) and its truth JSON."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "results.csv").exists():
+        raise UserError(f"{run_dir}: not a run directory (it has no results.csv)")
+    for name in ("width", "height"):
+        if getattr(look, name) < 32:
+            raise UserError(f"--size: {name} must be at least 32 px")
+    if not look.fps > 0 or (look.scale is not None and not look.scale > 0):
+        raise UserError("--fps and --scale must be > 0")
+    if min(look.noise, look.blur, look.texture, look.lighting_drift) < 0 or look.lighting_drift >= 1:
+        raise UserError("--noise, --blur and --texture must be >= 0 and --lighting-drift in [0, 1)")
+    out = Path(out) if out else run_dir / "footage.mp4"
+    scene = Scene(run_dir, look, start, duration)
+    write_video(out, scene.frames(), look.fps, (look.width, look.height))
+    truth = scene.truth
+    truth_path = out.with_name(out.name + ".truth.json") if out.suffix else out / "truth.json"
+    truth_path.write_text(json.dumps(truth, indent=2))
+    return out, truth
