@@ -7,6 +7,9 @@
     orchestrator plot RUN_DIR
     orchestrator animate RUN_DIR [--view top|3d] [--format gif|mp4] [--fps F]
     orchestrator list
+    orchestrator analyze-video VIDEO [--out DIR] [--fps F] [--scale PX_PER_M] [--roi x,y,w,h]
+                               [--emit-scenario FILE.csv] [--overlay-video]
+    orchestrator render-video RUN_DIR [--out FILE] [--size WxH] [--scale PX_PER_M] [--noise S] ...
     orchestrator env
     orchestrator interop [--stop-time T] [--step H] [--fmu-dir DIR]
 
@@ -193,6 +196,53 @@ def command_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _roi(text: str) -> tuple[int, int, int, int]:
+    parts = text.split(",")
+    if len(parts) != 4 or not all(p.strip().isdigit() for p in parts):
+        raise UserError(f"--roi '{text}' is not x,y,w,h in whole pixels (e.g. --roi 0,40,640,400)")
+    return tuple(int(p) for p in parts)
+
+
+def command_analyze_video(args: argparse.Namespace) -> int:
+    from .video.analyze import Settings, analyze, emit_scenario
+    start = time.perf_counter()
+    out = Path(args.out) if args.out else Path("runs") / "video" / Path(args.video.rstrip("/")).stem.replace("*", "")
+    settings = Settings(head_fraction=args.head_fraction, pivot_fraction=args.pivot_fraction)
+    if not (0 < settings.head_fraction < settings.pivot_fraction < 1):
+        raise UserError("need 0 < --head-fraction < --pivot-fraction < 1")
+    report = analyze(args.video, out, args.fps, args.scale, _roi(args.roi) if args.roi else None, settings,
+                     args.overlay_video)
+    wall = time.perf_counter() - start
+    if report["frames_without_fish"]:
+        print(f"warning: no fish in frames {report['frames_without_fish']}", file=sys.stderr)
+    unc = report["undulation_angle_sem_deg"]
+    print(f"tail-beat frequency {report['tail_beat_frequency_hz']:.3f} +- "
+          f"{report['tail_beat_frequency_uncertainty_hz']:.3f} Hz over {report['cycles']} cycles; "
+          f"undulation angle {report['undulation_angle_deg']:.1f}" + (f" +- {unc:.1f}" if unc else "") + " deg; "
+          f"tail amplitude {report['tail_amplitude_px']:.1f} px"
+          + (f" = {report['tail_amplitude_m']:.3f} m" if args.scale else ""))
+    print(f"{report['frames']} frames ({report['duration_s']:.1f} s of video) analysed in {wall:.1f} s -> {out}")
+    if args.emit_scenario:
+        length = report.get("body_length_m")
+        print(f"scenario: {emit_scenario(Path(args.emit_scenario), report, args.video, length)}")
+    return 0
+
+
+def command_render_video(args: argparse.Namespace) -> int:
+    from .video.render import Look, render_video
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--size '{args.size}' is not WIDTHxHEIGHT in pixels (e.g. 640x480)") from None
+    look = Look(width=width, height=height, fps=args.fps, scale=args.scale, noise=args.noise, blur=args.blur,
+                texture=args.texture, lighting_drift=args.lighting_drift, seed=args.seed)
+    path, truth = render_video(Path(args.run_dir), Path(args.out) if args.out else None, look, args.start,
+                               args.duration)
+    print(f"{path}: {truth['frames']} frames, fish {truth['fish_length_px']:.0f} px long "
+          f"({truth['scale_px_per_m']:.1f} px/m); truth in {path.name}.truth.json")
+    return 0
+
+
 def command_env(args: argparse.Namespace) -> int:
     from .hosts import export_lines
     print("\n".join(export_lines()))
@@ -249,6 +299,35 @@ def build_parser() -> argparse.ArgumentParser:
     anim.set_defaults(func=command_animate)
     listing = sub.add_parser("list", help="list the scenarios in scenarios/")
     listing.set_defaults(func=command_list)
+    video = sub.add_parser("analyze-video", help="tail-beat kinematics from top-view footage of one fish")
+    video.add_argument("video", help="video file (mp4, avi, mov, ...), folder of images or a glob ('f/*.png')")
+    video.add_argument("--out", help="output folder (default: runs/video/<name>/)")
+    video.add_argument("--fps", type=float, help="frame rate [1/s] (needed for image sequences)")
+    video.add_argument("--scale", type=float, help="image scale [px/m]: adds metres and speeds")
+    video.add_argument("--roi", help="analyse only this rectangle x,y,w,h [px]")
+    video.add_argument("--head-fraction", type=float, default=0.45,
+                       help="rigid head segment that defines the body axis [fraction of length] (default 0.45)")
+    video.add_argument("--pivot-fraction", type=float, default=2.0 / 3.0,
+                       help="where the tail angle is measured from [fraction of length] (default 0.667)")
+    video.add_argument("--emit-scenario", help="write a scenario CSV driving the virtual fish as measured")
+    video.add_argument("--overlay-video", action="store_true", help="also write overlay.mp4 (every frame annotated)")
+    video.set_defaults(func=command_analyze_video)
+    render = sub.add_parser("render-video", help="synthetic top-view footage of a run (for tests and shows)")
+    render.add_argument("run_dir", help="a run directory (results.csv and summary.json)")
+    render.add_argument("--out", help="video file (.mp4, .avi) or folder for PNG frames (default RUN_DIR/footage.mp4)")
+    render.add_argument("--size", default="640x480", help="frame size WIDTHxHEIGHT [px] (default 640x480)")
+    render.add_argument("--fps", type=float, default=25.0, help="frame rate [1/s] (default 25)")
+    render.add_argument("--scale", type=float, help="image scale [px/m] (default: the track fills the frame)")
+    render.add_argument("--start", type=float, default=0.0, help="first frame's time in the run [s]")
+    render.add_argument("--duration", type=float,
+                        help="length of the footage [s] (default: to the end; with --scale, while the fish is in view)")
+    render.add_argument("--noise", type=float, default=0.0, help="sensor noise, standard deviation [grey levels]")
+    render.add_argument("--blur", type=float, default=0.0, help="Gaussian blur, standard deviation [px]")
+    render.add_argument("--texture", type=float, default=0.0, help="bottom texture, standard deviation [grey levels]")
+    render.add_argument("--lighting-drift", type=float, default=0.0,
+                        help="peak relative change of the lighting over the footage [1]")
+    render.add_argument("--seed", type=int, default=0, help="seed of the texture and noise")
+    render.set_defaults(func=command_render_video)
     env = sub.add_parser("env", help="print the shell lines a C/C++ host needs to load the FMUs")
     env.set_defaults(func=command_env)
     interop = sub.add_parser("interop", help="run the SSP in fmpy.ssp, ecospy, libcosimpy and the ecos program "

@@ -1,2 +1,5 @@
 """Fish footage: synthetic top-view videos of simulated runs (render) and the analysis
 of real or synthetic footage (frames -> segment -> midline -> kinematics -> analyze)."""
+import os
+
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")     # ffmpeg's own messages (e.g. 'moov atom not found') off

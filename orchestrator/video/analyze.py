@@ -3,9 +3,7 @@ kinematics, and from those to a scenario that drives the virtual fish.
 
 Pipeline: frames (frames.py) -> background model and fish mask (segment.py) ->
 midline, head first (midline.py) -> per-frame measures and cycle figures
-(kinematics.py). The head is the wider end; from frame to frame the end nearer the
-last head keeps the name, and if most frames' widths disagree with the whole
-record's choice, the record is turned round. Writes into the output folder:
+(kinematics.py). The head is the wider end (`orient`). Writes into the output folder:
 kinematics.json, midline.csv (units in the header), tail_signal.png, spectrum.png,
 contact_sheet.png (the detected outline, midline, head, axis, joint and tip on 12
 frames) and, on request, overlay.mp4.
@@ -29,12 +27,13 @@ from .segment import background_model, fish_mask
 
 POINTS = 21
 MAX_MISSING = 0.5
+WIDTH_CLEAR = 0.15
 
 
 @dataclass(frozen=True)
 class Settings:
     """Analysis choices (fractions of the fish's midline length from the snout)."""
-    head_fraction: float = 0.45
+    head_fraction: float = 0.45         # anterior body taken as rigid
     pivot_fraction: float = 2.0 / 3.0    # the first tail joint of the default robotic carp
     background_window_s: float = 10.0
 
@@ -84,14 +83,18 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
 
 
 def orient(lines: list[Midline | None]) -> list[Midline | None]:
-    """Head first in every midline: continuity from frame to frame, checked by width."""
+    """Head first in every midline: the wider end where the widths say so clearly (front
+    and back differ by more than WIDTH_CLEAR of the largest width), else the end nearer
+    the last frame's head; the whole record is turned round if most frames' widths
+    disagree."""
     out, previous = [], None
     for line in lines:
         if line is None:
             out.append(None)
             continue
-        if previous is None:
-            line = line if head_first_score(line) >= 0 else line.reversed()
+        score = head_first_score(line) / max(float(line.width.max()), 1e-9)
+        if abs(score) > WIDTH_CLEAR or previous is None:
+            line = line if score >= 0 else line.reversed()
         elif (np.linalg.norm(line.points[-1] - previous.points[0])
               < np.linalg.norm(line.points[0] - previous.points[0])):
             line = line.reversed()

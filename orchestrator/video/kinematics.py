@@ -10,7 +10,8 @@ Definitions (image pixels, frame times in s):
   (the first tail joint: the paper's undulation angle is measured there, from the body
   centre line to the tail tip) to the tail tip, against the backward body axis;
 - undulation angle: half the peak-to-peak tail angle of each tail-beat cycle (cycles
-  between upward zero crossings of the detrended tail angle), averaged;
+  between upward zero crossings of the detrended tail angle), averaged; a cycle's
+  peak-to-peak is that of a 3-harmonic Fourier fit to its frames (`peak_to_peak`);
 - tail amplitude: peak-to-peak lateral displacement of the tip per cycle, averaged;
 - frequency: the peak of the Hann-windowed, zero-padded spectrum of the detrended tip
   displacement (parabolic interpolation), and 1 / mean period between zero crossings;
@@ -19,6 +20,8 @@ Definitions (image pixels, frame times in s):
 - body wave: the phase of each midline point's lateral motion at the tail-beat
   frequency grows along the body; a line fitted to it where the motion is at least a
   quarter of the tip's gives the wave number k, wavelength 2 pi / k, speed f 2 pi / k.
+Before that, single-frame glitches are removed from the signals (`despike`), and zero
+crossings that do not bound a beat of plausible length are dropped (`regular_cycles`).
 Uncertainties are standard errors over cycles (std / sqrt(n)) unless said otherwise.
 """
 from __future__ import annotations
@@ -107,26 +110,73 @@ def cycle_figures(times: np.ndarray, tip: np.ndarray, angle: np.ndarray, lateral
                   fps: float) -> Cycles:
     """Figures over the whole record; `lateral` (frames, points). UserError if it holds
     less than one tail beat."""
+    tip, angle = despike(tip), despike(angle)
     tip_d, angle_d = detrend(tip), detrend(angle)
     crossings = upward_crossings(times, angle_d)
     if len(crossings) < 2:
         raise UserError(f"too few frames for one tail beat: {len(times)} frames ({times[-1] - times[0]:.2f} s) "
                         f"hold {len(crossings)} upward zero crossing(s) of the tail angle, one beat needs 2")
     f_spec, freqs, spectrum = spectral_frequency(tip_d, fps)
+    crossings = regular_cycles(crossings, f_spec)
     periods = np.diff(crossings)
+    periods = periods[periods <= 1.3 / f_spec]
+    if len(periods) == 0:
+        raise UserError(f"too few frames for one tail beat: no clean beat in {len(times)} frames")
     f_zc, sem_period = _mean_sem(periods)
     f_zc = 1.0 / f_zc
     sem_zc = None if sem_period is None else sem_period * f_zc ** 2
     amplitudes, angles = [], []
     for a, b in zip(crossings[:-1], crossings[1:]):
+        if b - a > 1.3 / f_spec:          # a gap: the two crossings do not bound one beat
+            continue
         inside = (times >= a) & (times <= b)
-        amplitudes.append(np.ptp(tip_d[inside]))
-        angles.append(0.5 * np.ptp(angle[inside]))
+        amplitudes.append(peak_to_peak(times[inside], tip_d[inside], 1.0 / (b - a)))
+        angles.append(0.5 * peak_to_peak(times[inside], angle[inside], 1.0 / (b - a)))
     amp, amp_sem = _mean_sem(np.array(amplitudes))
     ang, ang_sem = _mean_sem(np.degrees(angles))
     wavelength, wavelength_sem = body_wavelength(times, lateral, f_spec)
     return Cycles(f_spec, f_zc, sem_zc, max(abs(f_spec - f_zc), sem_zc or 0.0), len(periods), ang, ang_sem,
                   amp, amp_sem, wavelength, wavelength_sem, (freqs, spectrum), crossings, tip_d, angle_d)
+
+
+def despike(signal: np.ndarray, half: int = 2, limit: float = 4.0) -> np.ndarray:
+    """Hampel filter: samples further from the median of their 2 half + 1 neighbours
+    than `limit` times the record's typical local spread (robust) are replaced by that
+    median (single-frame tracking glitches); everything else is left as it was."""
+    out = signal.copy()
+    padded = np.pad(signal, half, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+    median = np.median(windows, axis=1)
+    spread = 1.4826 * np.median(np.abs(windows - median[:, None]), axis=1)
+    scale = max(float(np.median(spread)), 1e-12)        # the typical local spread of the record
+    bad = np.abs(signal - median) > limit * scale
+    out[bad] = median[bad]
+    return out
+
+
+def regular_cycles(crossings: np.ndarray, frequency: float) -> np.ndarray:
+    """The crossings that bound beats of plausible length: a crossing closer than 0.7
+    period to the last kept one is noise (tracking trouble) and dropped."""
+    kept = [crossings[0]]
+    for t in crossings[1:]:
+        if t - kept[-1] >= 0.7 / frequency:
+            kept.append(t)
+    return np.asarray(kept)
+
+
+def peak_to_peak(times: np.ndarray, signal: np.ndarray, frequency: float, harmonics: int = 3) -> float:
+    """Peak-to-peak of one cycle's waveform: a least-squares Fourier series at `frequency`
+    (up to `harmonics`, fewer when the cycle has few samples) evaluated finely, so that
+    the peaks do not depend on where the frames fall (25 fps films a 3 Hz beat 8 times)."""
+    count = min(harmonics, (len(times) - 1) // 2)
+    if count < 1:
+        return float(np.ptp(signal))
+    def design(t):
+        w = 2 * math.pi * frequency * (t - times[0])
+        return np.column_stack([np.ones_like(t)] + [f(h * w) for h in range(1, count + 1) for f in (np.cos, np.sin)])
+    coef, *_ = np.linalg.lstsq(design(times), signal, rcond=None)
+    fine = np.linspace(times[0], times[0] + 1.0 / frequency, 200)
+    return float(np.ptp(design(fine) @ coef))
 
 
 def body_wavelength(times: np.ndarray, lateral: np.ndarray, frequency: float,

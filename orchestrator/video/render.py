@@ -18,11 +18,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 from scipy.ndimage import gaussian_filter
+from scipy.signal import detrend
 
 from .. import fishdraw
 from ..animate import frames_of
 from ..errors import UserError
 from ..rundir import read_results
+from .kinematics import peak_to_peak, upward_crossings
 
 SUPERSAMPLE = 4            # the silhouette is drawn at 4x and averaged down (anti-aliasing)
 FISH_GREY, BOTTOM_GREY = 55.0, 175.0
@@ -65,6 +67,36 @@ def silhouette(fish, theta: np.ndarray, to_pixels) -> list[np.ndarray]:
     left, right = points + half * normals, points - half * normals
     tail = np.vstack([left, right[::-1]])
     return [to_pixels(hx, hy), to_pixels(tail[:, 0], tail[:, 1])]
+
+
+def _undulation_truth(frame, fish, start: float, stop: float) -> float | None:
+    """Half the peak-to-peak tail angle per beat, averaged over the beats in [start,
+    stop], from the recorded joint angles at the results' own rows [deg]."""
+    t = frame["time"].to_numpy()
+    rows = (t >= start) & (t <= stop)
+    columns = sorted(c for c in frame.columns if c.startswith("propulsion.theta_"))
+    angle = tail_angle_truth(fish, frame.loc[rows, columns].to_numpy())
+    crossings = upward_crossings(t[rows], detrend(angle))
+    if len(crossings) < 2:
+        return None
+    halves = [0.5 * peak_to_peak(t[rows][(t[rows] >= a) & (t[rows] <= b)], angle[(t[rows] >= a) & (t[rows] <= b)],
+                                 1.0 / (b - a)) for a, b in zip(crossings[:-1], crossings[1:])]
+    return math.degrees(float(np.mean(halves)))
+
+
+def _in_view(north: np.ndarray, east: np.ndarray, keep: np.ndarray, look: Look, length: float) -> np.ndarray:
+    """The frames from the first kept one on while the track (plus a fish length each
+    side) still fits the frame at the fixed scale: the fish crosses the view once."""
+    first = int(np.argmax(keep))
+    n_span = look.height / look.scale - 2 * length
+    e_span = look.width / look.scale - 2 * length
+    def spread(values):
+        return np.maximum.accumulate(values[first:]) - np.minimum.accumulate(values[first:])
+    fits = (spread(north) <= n_span) & (spread(east) <= e_span)
+    last = first + (int(np.argmin(fits)) if not fits.all() else len(fits))
+    out = np.zeros_like(keep)
+    out[first:last] = True
+    return out
 
 
 class _Camera:
@@ -118,6 +150,8 @@ class Scene:
         keep = data["time"] >= start - 1e-9
         if duration is not None:
             keep &= data["time"] <= start + duration + 1e-9
+        elif look.scale is not None:
+            keep &= _in_view(data["body.x"], data["body.y"], keep, look, self.fish.total_length)
         if keep.sum() < 2:
             raise UserError(f"{run_dir}: no frames between {start:g} s and the end of the run")
         self.theta = np.column_stack([data[c][keep] for c in sorted(c for c in data if c.startswith("propulsion.theta_"))])
@@ -127,22 +161,40 @@ class Scene:
         frequency = frame["controller.tail_frequency"].to_numpy() if "controller.tail_frequency" in frame else None
         self.truth = {
             "tail_beat_frequency_hz": None if frequency is None else float(np.median(frequency[len(frequency) // 2:])),
-            "undulation_angle_deg": math.degrees(0.5 * np.ptp(tail_angle_truth(self.fish, self.theta))),
+            "undulation_angle_deg": _undulation_truth(frame, self.fish, self.times[0], self.times[-1]),
             "scale_px_per_m": self.camera.scale, "fish_length_m": self.fish.total_length,
             "fish_length_px": self.fish.total_length * self.camera.scale, "frames": int(len(self.times)),
             "fps": look.fps, "start_s": float(self.times[0]), "look": asdict(look)}
+
+    def _cover(self, i: int) -> np.ndarray:
+        """Fraction of each pixel the fish covers in frame i: the silhouette filled at
+        SUPERSAMPLE x resolution in its bounding box only, then averaged down."""
+        look = self.look
+
+        def place(xb, yb):
+            return self.camera(*fishdraw.to_ned(xb, yb, self.north[i], self.east[i], self.psi[i]))
+        polygons = silhouette(self.fish, self.theta[i], place)
+        every = np.vstack(polygons)
+        x0 = max(0, int(every[:, 0].min() // SUPERSAMPLE) - 1)
+        y0 = max(0, int(every[:, 1].min() // SUPERSAMPLE) - 1)
+        x1 = min(look.width, int(every[:, 0].max() // SUPERSAMPLE) + 2)
+        y1 = min(look.height, int(every[:, 1].max() // SUPERSAMPLE) + 2)
+        cover = np.zeros((look.height, look.width))
+        if x1 <= x0 or y1 <= y0:
+            return cover
+        patch = np.zeros(((y1 - y0) * SUPERSAMPLE, (x1 - x0) * SUPERSAMPLE), np.uint8)
+        offset = np.array([x0, y0]) * SUPERSAMPLE
+        for polygon in polygons:
+            cv2.fillPoly(patch, [np.round(polygon - offset).astype(np.int32)], 255)
+        cover[y0:y1, x0:x1] = cv2.resize(patch, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA) / 255.0
+        return cover
 
     def frames(self):
         look, camera, times = self.look, self.camera, self.times
         rng = np.random.default_rng(look.seed)
         bottom = _bottom(look, rng)
-        big = (look.height * SUPERSAMPLE, look.width * SUPERSAMPLE)
         for i, t in enumerate(times):
-            mask = np.zeros(big, np.uint8)
-            place = lambda xb, yb: camera(*fishdraw.to_ned(xb, yb, self.north[i], self.east[i], self.psi[i]))  # noqa: E731
-            for polygon in silhouette(self.fish, self.theta[i], place):
-                cv2.fillPoly(mask, [np.round(polygon).astype(np.int32)], 255)
-            cover = cv2.resize(mask, (look.width, look.height), interpolation=cv2.INTER_AREA) / 255.0
+            cover = self._cover(i)
             image = (bottom * (1 - cover) + FISH_GREY * cover) * _illumination(look, t - times[0], times[-1] - times[0])
             if look.blur > 0:
                 image = cv2.GaussianBlur(image, (0, 0), look.blur)

@@ -1,12 +1,16 @@
 """Finding the fish in each frame: a background model and a threshold.
 
-Background: the per-pixel median of frames sampled over a sliding window (default
-10 s), each frame first divided by its own median grey level, so that a slow change
-of the illumination cancels and a textured bottom (static) drops out. A moving fish is
-in few of the samples and so not in the median. Foreground: |frame - background|
+Background: per pixel, a high percentile (85 %; 15 % for a fish lighter than the
+bottom, told apart by a first median model) of frames sampled over a sliding window
+(default 10 s), each frame first divided by its own median grey level, so that a slow
+change of the illumination cancels and a textured bottom (static) drops out; before
+differencing, a frame's illumination is also matched to the background's by a smooth
+quadratic gain (`relit`), for light that drifts unevenly over the frame. A dark
+fish that covers a pixel in up to 85 % of the samples (a slow fish) is not in it. Foreground: |frame - background|
 (both normalised), smoothed, above a threshold set from the image noise (5 robust
-standard deviations, at least 5 % of the median grey), cleaned by morphological
-opening and closing, holes filled; the fish is the largest connected component.
+standard deviations, at least 5 % of the median grey), closed morphologically, holes
+filled; the fish is the largest connected component (no opening: it would cut the
+thin caudal fin, and the largest component already drops the noise specks).
 """
 from __future__ import annotations
 
@@ -16,6 +20,7 @@ import cv2
 import numpy as np
 
 SAMPLES_PER_WINDOW = 25
+PERCENTILE = 85        # of the samples, for a dark fish (15 for a light one)
 MIN_AREA_PX = 40
 
 
@@ -24,6 +29,7 @@ class Background:
     """Background estimates (normalised grey, float32) valid around frame `centres`."""
     centres: np.ndarray
     images: list[np.ndarray]
+    dark_fish: bool = True
 
     def at(self, index: int) -> np.ndarray:
         return self.images[int(np.argmin(np.abs(self.centres - index)))]
@@ -51,23 +57,62 @@ def background_model(frames, count: int, fps: float, window_s: float = 10.0) -> 
     indices = np.asarray(indices)
     stack = np.stack(samples)
     if count <= window:
-        return Background(np.array([count / 2.0]), [np.median(stack, axis=0)])
-    centres = np.arange(window / 2, count - window / 2 + 1, max(1, window // 4), dtype=float)
-    images = [np.median(stack[np.abs(indices - c) <= window / 2], axis=0) for c in centres]
-    return Background(centres, images)
+        centres = np.array([count / 2.0])
+        groups = [np.ones(len(indices), bool)]
+    else:
+        centres = np.arange(window / 2, count - window / 2 + 1, max(1, window // 4), dtype=float)
+        groups = [np.abs(indices - c) <= window / 2 for c in centres]
+    median = Background(centres, [np.median(stack[g], axis=0) for g in groups])
+    dark = fish_is_dark(stack, indices, median)
+    level = 100 - PERCENTILE if not dark else PERCENTILE
+    return Background(centres, [np.percentile(stack[g], level, axis=0).astype(np.float32) for g in groups], dark)
 
 
-_OPEN = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+def fish_is_dark(stack: np.ndarray, indices: np.ndarray, median: Background) -> bool:
+    """Whether the fish is darker than the bottom: the sign of the difference inside
+    the largest differing blob of a few samples (majority vote)."""
+    votes = []
+    for k in np.linspace(0, len(stack) - 1, min(7, len(stack))).astype(int):
+        diff = stack[k] - median.at(indices[k])
+        mask = fish_mask(None, median.at(indices[k]), diff=diff)
+        if mask is not None:
+            votes.append(float(diff[mask > 0].mean()) < 0)
+    return not votes or np.mean(votes) >= 0.5
+
+
 _CLOSE = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 
 
-def fish_mask(frame: np.ndarray, background: np.ndarray) -> np.ndarray | None:
-    """The fish's mask (uint8, 1 inside) in `frame`, or None when nothing fish-sized differs."""
-    diff = cv2.GaussianBlur(np.abs(normalised(frame) - background), (5, 5), 1.0)
+def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarray:
+    """`image` (normalised) with its illumination matched to the background's: divided
+    by a quadratic surface fitted to image / background on a coarse grid, the fish and
+    other outliers (beyond 3 robust standard deviations) left out of the fit."""
+    ratio = image[::step, ::step] / np.maximum(background[::step, ::step], 1e-3)
+    ys, xs = np.mgrid[0:ratio.shape[0], 0:ratio.shape[1]]
+    x, y, r = xs.ravel() / ratio.shape[1] - 0.5, ys.ravel() / ratio.shape[0] - 0.5, ratio.ravel()
+    design = np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
+    keep = np.abs(r - np.median(r)) <= 3 * 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-6
+    for _ in range(2):
+        coef, *_ = np.linalg.lstsq(design[keep], r[keep], rcond=None)
+        residual = r - design @ coef
+        keep = np.abs(residual) <= 3 * 1.4826 * np.median(np.abs(residual[keep])) + 1e-6
+    h, w = image.shape
+    gx = np.arange(w, dtype=np.float32) / step / ratio.shape[1] - 0.5     # the grid's coordinates, per pixel
+    gy = np.arange(h, dtype=np.float32) / step / ratio.shape[0] - 0.5
+    c = coef.astype(np.float32)
+    surface = (c[0] + c[1] * gx[None, :] + c[2] * gy[:, None] + c[3] * gx[None, :] ** 2
+               + c[4] * gx[None, :] * gy[:, None] + c[5] * gy[:, None] ** 2)
+    return image / np.maximum(surface, 1e-3)
+
+
+def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray | None = None) -> np.ndarray | None:
+    """The fish's mask (uint8, 1 inside) in `frame` (or given its normalised difference
+    from the background), or None when nothing fish-sized differs."""
+    diff = relit(normalised(frame), background) - background if diff is None else diff
+    diff = cv2.GaussianBlur(np.abs(diff), (5, 5), 1.0)
     level = _median(diff)
     noise = 1.4826 * _median(np.abs(diff - level))
     foreground = (diff > max(5.0 * noise + level, 0.05)).astype(np.uint8)
-    foreground = cv2.morphologyEx(foreground, cv2.MORPH_OPEN, _OPEN)
     foreground = cv2.morphologyEx(foreground, cv2.MORPH_CLOSE, _CLOSE)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(foreground, connectivity=8)
     if count < 2:

@@ -1,0 +1,159 @@
+"""Video analysis: recovery of known kinematics from rendered footage of simulated runs,
+the outputs, the scenario it emits, and its errors."""
+from __future__ import annotations
+
+import json
+import math
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.scenario import load_scenario
+from orchestrator.video.analyze import analyze
+from orchestrator.video.kinematics import despike, peak_to_peak, spectral_frequency
+from orchestrator.video.render import Look, render_video
+
+# (frequency [Hz], undulation angle [deg], how the footage looks)
+CASES = [
+    (0.5, 30, {}),
+    (0.5, 45, dict(noise=6, texture=12, lighting_drift=0.2)),
+    (1.0, 15, dict(noise=4, texture=10)),
+    (1.0, 45, dict(noise=8, blur=1.5, texture=15, lighting_drift=0.2)),
+    (2.0, 30, dict(noise=6, texture=12)),
+    (3.0, 20, dict(noise=4, blur=0.8)),
+    (3.0, 45, dict(noise=8, blur=1.0, texture=10)),
+]
+START = 2.0      # s: after the tail's start-up
+
+
+def _scenario(path, frequency, angle, stop):
+    path.write_text(f"# stop_time = {stop}\n# output_interval = 0.01\n# controller.mode = 3\n# metrics = forward\n"
+                    "time [s],controller.frequency [Hz],controller.undulation_angle [deg]\n"
+                    f"0,{frequency},{angle}\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def swim_run(fmu_dir, tmp_path_factory):
+    """swim_run(frequency, angle) -> run directory of 30 s of forward swimming (cached)."""
+    cache = {}
+
+    def run(frequency, angle):
+        if (frequency, angle) not in cache:
+            d = tmp_path_factory.mktemp(f"swim_{frequency}_{angle}")
+            code = main(["run", str(_scenario(d / "swim.csv", frequency, angle, 30)), "--out", str(d / "run"),
+                         "--fmu-dir", str(fmu_dir), "--quiet", "--no-plots"])
+            assert code == 0
+            cache[(frequency, angle)] = d / "run"
+        return cache[(frequency, angle)]
+    return run
+
+
+def _duration(run_dir, frequency):
+    """Footage long enough for 8 beats and for the fish to travel 3.5 body lengths (the
+    background model needs it to move), at most to the run's end."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    speed = summary["mean_surge_speed_m_s"]
+    return float(np.clip(max(8.0 / frequency, 3.5 * 0.45 / max(speed, 1e-3)), 3.0, 30.0 - START))
+
+
+@pytest.mark.parametrize("frequency,angle,look", CASES, ids=[f"{f}Hz-{a}deg-{len(k)}effects" for f, a, k in CASES])
+def test_analysis_recovers_frequency_and_undulation_angle(swim_run, tmp_path, frequency, angle, look):
+    run_dir = swim_run(frequency, angle)
+    video, truth = render_video(run_dir, tmp_path / "footage.mp4", Look(**look), START, _duration(run_dir, frequency))
+    report = analyze(str(video), tmp_path / "analysis", scale=truth["scale_px_per_m"])
+    print(f"{frequency} Hz {angle} deg {look}: frequency {report['tail_beat_frequency_hz']:.3f} "
+          f"(true {truth['tail_beat_frequency_hz']:.3f}), angle {report['undulation_angle_deg']:.2f} "
+          f"(true {truth['undulation_angle_deg']:.2f}), fish {truth['fish_length_px']:.0f} px")
+    assert truth["tail_beat_frequency_hz"] == pytest.approx(frequency)
+    assert abs(report["tail_beat_frequency_hz"] - frequency) <= 0.03 * frequency
+    assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 3.0
+    assert report["frames_with_fish"] >= 0.95 * report["frames"]
+
+
+def test_outputs_image_sequence_and_emitted_scenario(swim_run, tmp_path, fmu_dir):
+    run_dir = swim_run(1.0, 45)
+    frames = tmp_path / "frames"
+    _, truth = render_video(run_dir, frames, Look(noise=3), START, 8.0)
+    assert len(list(frames.glob("*.png"))) == truth["frames"] == 201
+    out = tmp_path / "analysis"
+    scenario = tmp_path / "from_video.csv"
+    code = main(["analyze-video", str(frames / "*.png"), "--fps", "25", "--scale", str(truth["scale_px_per_m"]),
+                 "--out", str(out), "--emit-scenario", str(scenario)])
+    assert code == 0
+    report = json.loads((out / "kinematics.json").read_text())
+    for key in ("tail_beat_frequency_hz", "undulation_angle_deg", "tail_amplitude_px", "tail_amplitude_m",
+                "tail_beat_frequency_uncertainty_hz", "undulation_angle_sem_deg", "body_wavelength_m",
+                "swimming_speed_m_s", "body_length_m"):
+        assert report[key] is not None and math.isfinite(report[key]), key
+    # the fish's real size and tip amplitude, from the run (not the images)
+    results = pd.read_csv(run_dir / "results.csv")
+    window = results[(results["time [s]"] >= START) & (results["time [s]"] <= START + 8)]
+    assert report["body_length_m"] == pytest.approx(0.45, rel=0.05)
+    assert report["tail_amplitude_m"] == pytest.approx(np.ptp(window["propulsion.tip_y [m]"]), rel=0.15)
+    table = pd.read_csv(out / "midline.csv")
+    assert {"time [s]", "tip_lateral [px]", "tail_angle [deg]", "centroid_x [px]", "midline_x_20 [px]"} <= set(table)
+    assert len(table) == 201
+    for picture in ("tail_signal.png", "spectrum.png", "contact_sheet.png"):
+        assert (out / picture).stat().st_size > 10_000
+    emitted = load_scenario(scenario)
+    assert emitted.series[0].values[0] == pytest.approx(report["tail_beat_frequency_hz"], rel=1e-5)
+    assert emitted.series[1].values[0] == pytest.approx(report["undulation_angle_deg"], rel=1e-5)
+    assert emitted.parameters["*.body_length"].value == pytest.approx(0.23 * report["body_length_m"] / 0.45, rel=1e-4)
+    code = main(["run", str(scenario), "--stop-time", "2", "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "r"),
+                 "--quiet", "--no-plots"])
+    assert code == 0
+
+
+def _write(path, frames, fps=25):
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, frames[0].shape[::-1], False)
+    for frame in frames:
+        writer.write(frame)
+    writer.release()
+    return path
+
+
+def test_unreadable_video_is_one_clear_error(tmp_path, capsys):
+    bad = tmp_path / "clip.mp4"
+    bad.write_text("not a video")
+    assert main(["analyze-video", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == f"orchestrator: error: {bad}: not a readable video (OpenCV cannot decode it)"
+
+
+def test_video_without_a_fish_names_the_frames(swim_run, tmp_path, capsys):
+    empty = [np.full((120, 160), 170, np.uint8) for _ in range(30)]
+    assert main(["analyze-video", str(_write(tmp_path / "empty.mp4", empty))]) == 2
+    assert "no fish found in any of its 30 frames" in capsys.readouterr().err
+    video, _ = render_video(swim_run(1.0, 45), tmp_path / "fish.mp4", Look(), START, 3.0)
+    capture = cv2.VideoCapture(str(video))
+    frames = []
+    while True:
+        ok, image = capture.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
+    mixed = frames[:20] + [np.full_like(frames[0], 175)] * 40       # the fish leaves after frame 19
+    assert main(["analyze-video", str(_write(tmp_path / "mixed.mp4", mixed))]) == 2
+    assert "no fish found in 40 of 60 frames (frames 20-59)" in capsys.readouterr().err
+
+
+def test_too_short_for_one_tail_beat(swim_run, tmp_path, capsys):
+    video, _ = render_video(swim_run(0.5, 30), tmp_path / "short.mp4", Look(), START, 0.6)
+    assert main(["analyze-video", str(video)]) == 2
+    assert "too few frames for one tail beat" in capsys.readouterr().err
+
+
+def test_signal_helpers_against_analytic_cases():
+    t = np.arange(0, 6, 1 / 25)
+    signal = 2.0 * np.sin(2 * math.pi * 1.7 * t + 0.3)
+    assert spectral_frequency(signal, 25.0)[0] == pytest.approx(1.7, abs=0.01)
+    # 3 Hz filmed at 25 fps: the fitted waveform's peak-to-peak, not the sampled extremes
+    cycle = t[t < 1 / 3]
+    assert peak_to_peak(cycle, np.sin(2 * math.pi * 3 * cycle + 0.4), 3.0) == pytest.approx(2.0, abs=1e-3)
+    spiky = signal.copy()
+    spiky[50] += 10.0
+    assert np.abs(despike(spiky) - signal).max() < 1.0 and np.array_equal(despike(signal), signal)
