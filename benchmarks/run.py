@@ -4,8 +4,9 @@ For forward, zigzag and trajectory: the whole-process wall time of `orchestrator
 (a fresh process, FMU loading included) and its peak memory, the simulation-only time,
 real-time factor, doStep calls per second, the time per FMU and in the master; the same
 scenario with `--monolithic` and in a loop over the same FMU classes without FMI, as
-ratios measured in the same run. Also a 3600 s run's peak memory (not with --quick) and
-a cProfile of the trajectory run. Prints a table, writes benchmarks/results.json,
+ratios measured in the same run. Also a 3600 s run's peak memory (not with --quick), the
+same SSP in ecospy's C++ master against the orchestrator, and a cProfile of the
+trajectory run. Prints a table, writes benchmarks/results.json,
 benchmarks/trajectory.prof (+ .txt) and docs/performance.md. Timings are measured, never
 asserted: the machine is shared, compare ratios within one run.
 """
@@ -88,6 +89,27 @@ def profile_trajectory(stop: float | None) -> str:
     return text.getvalue()
 
 
+def ecospy_comparison(stop: float) -> dict:
+    """The same single-rate SSP (0.01 s, Jacobi, orchestrator.interop.CASE) in ecospy's C++
+    master and in the orchestrator, loading included in both."""
+    from orchestrator import hosts
+    from orchestrator.interop import CASE, TRAJECTORY, orchestrator_run
+    from orchestrator.ssp import write_ssp
+
+    system, step = fish_system(), 0.01
+    single = {c.name: step for c in system.components}
+    with tempfile.TemporaryDirectory(prefix="robofish_bench_ssp_") as tmp:
+        ssp = write_ssp(system, DEFAULT_BUILD_DIR, Path(tmp) / "fish.ssp", single, stop, CASE)
+        start = time.perf_counter()
+        orchestrator_run(system, DEFAULT_BUILD_DIR, stop, single, step)
+        ours = time.perf_counter() - start
+        start = time.perf_counter()
+        hosts.run_ecospy(ssp, stop, step, TRAJECTORY)
+        theirs = time.perf_counter() - start
+    return {"simulated_s": stop, "orchestrator_wall_s": ours, "ecospy_wall_s": theirs,
+            "ecospy_over_orchestrator": theirs / ours}
+
+
 def machine() -> dict:
     cpu = "unknown"
     try:
@@ -128,14 +150,22 @@ def main() -> None:
                                                          str(out / "long"), "--quiet", "--no-plots"))
             long_run = {"simulated_s": 3600.0, "process_wall_s": wall, "peak_memory_mb": memory}
     profile = profile_trajectory(stop)
+    ecos = ecospy_comparison(stop or 60.0)
     results = {"machine": machine(), "quick": args.quick, "scenarios": rows, "long_run_3600_s": long_run,
-               "date": time.strftime("%Y-%m-%d %H:%M:%S")}
+               "ecospy": ecos, "date": time.strftime("%Y-%m-%d %H:%M:%S")}
     (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     table = markdown(results)
     print(table)
     if long_run:
         print(f"3600 s forward run: {long_run['process_wall_s']:.1f} s, peak {long_run['peak_memory_mb']:.0f} MB")
+    print(ecospy_line(ecos))
     write_doc(results, table, profile)
+
+
+def ecospy_line(ecos: dict) -> str:
+    return (f"Same SSP in ecospy ({ecos['simulated_s']:g} s simulated, all FMUs at 0.01 s, Jacobi, loading included): "
+            f"ecospy {ecos['ecospy_wall_s']:.2f} s, orchestrator {ecos['orchestrator_wall_s']:.2f} s "
+            f"(ecospy / orchestrator = {ecos['ecospy_over_orchestrator']:.2f}).")
 
 
 def write_doc(results: dict, table: str, profile: str) -> None:
@@ -159,6 +189,9 @@ the co-simulation's stepping time over the same FMU classes stepped in process w
 (`benchmarks/inprocess.py`): the FMI overhead.
 
 {'3600 s forward run: ' + f"{long_run['process_wall_s']:.1f} s, peak memory {long_run['peak_memory_mb']:.0f} MB." if long_run else 'The 3600 s memory run is skipped with --quick.'}
+
+{ecospy_line(results['ecospy'])} Both hosts spend their time in the same Python FMUs
+(pythonfmu runs the model in the host's interpreter); the master's own share is small in both.
 
 ## What was changed, and what each change gained (measured while developing)
 

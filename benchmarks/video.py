@@ -19,6 +19,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from benchmarks.common import report  # noqa: E402
 from orchestrator.cli import main as orchestrator  # noqa: E402
 from orchestrator.video.render import Look, render_video  # noqa: E402
 
@@ -36,13 +37,13 @@ def run(seconds: float) -> dict:
                     str(work / "analysis"), "--scale", str(truth["scale_px_per_m"])], check=True,
                    capture_output=True)
     analyze_s = time.perf_counter() - start
-    report = json.loads((work / "analysis" / "kinematics.json").read_text())
-    return {"video_s": report["duration_s"], "frames": report["frames"], "size_px": report["frame_size_px"],
+    kinematics = json.loads((work / "analysis" / "kinematics.json").read_text())
+    return {"video_s": kinematics["duration_s"], "frames": kinematics["frames"], "size_px": kinematics["frame_size_px"],
             "render_wall_s": render_s, "analyze_wall_s": analyze_s,
-            "analysis_speed_x_real_time": report["duration_s"] / analyze_s,
-            "analysis_ms_per_frame": 1000 * analyze_s / report["frames"],
-            "measured_frequency_hz": report["tail_beat_frequency_hz"],
-            "measured_undulation_angle_deg": report["undulation_angle_deg"],
+            "analysis_speed_x_real_time": kinematics["duration_s"] / analyze_s,
+            "analysis_ms_per_frame": 1000 * analyze_s / kinematics["frames"],
+            "measured_frequency_hz": kinematics["tail_beat_frequency_hz"],
+            "measured_undulation_angle_deg": kinematics["undulation_angle_deg"],
             "true_undulation_angle_deg": truth["undulation_angle_deg"],
             "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}"}
 
@@ -52,9 +53,7 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=30.0, help="video length [s] (default 30)")
     args = parser.parse_args()
     result = run(args.seconds)
-    for key, value in result.items():
-        print(f"{key:32s} {value:.3f}" if isinstance(value, float) else f"{key:32s} {value}")
-    (HERE / "video_results.json").write_text(json.dumps(result, indent=2))
+    report(result, HERE / "video_results.json")
     return 0
 
 

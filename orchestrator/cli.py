@@ -10,6 +10,9 @@
     orchestrator analyze-video VIDEO [--out DIR] [--fps F] [--scale PX_PER_M] [--roi x,y,w,h]
                                [--emit-scenario FILE.csv] [--overlay-video]
     orchestrator render-video RUN_DIR [--out FILE] [--size WxH] [--scale PX_PER_M] [--noise S] ...
+    orchestrator sweep SCENARIO.csv [--grid INST.VAR=START:STOP:N]... [--random INST.VAR=DIST]...
+                       [--samples N] [--seed S] [--scheduler tcp://HOST:PORT] [--workers N] [--out DIR]
+                       [--keep-runs] [--stop-time T] [--set ...] [--step ...] [--coupling ...]
     orchestrator env
     orchestrator interop [--stop-time T] [--step H] [--fmu-dir DIR]
 
@@ -243,6 +246,41 @@ def command_render_video(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_sweep(args: argparse.Namespace) -> int:
+    from .sweep import axes_of
+    from .sweep_cluster import run_sweep
+    start = time.perf_counter()
+    path = find_scenario(args.scenario, SCENARIO_DIR)
+    scenario = load_scenario(path)
+    if args.samples is not None:
+        scenario.samples = args.samples
+    if args.seed is not None:
+        scenario.seed = args.seed
+    grid, rand = axes_of(scenario, args.grid, args.random)
+    if args.workers < 1:
+        raise UserError(f"--workers must be >= 1, got {args.workers}")
+    options = RunOptions(stop_time=args.stop_time, coupling=args.coupling,
+                         steps=dict(_step_option(s) for s in args.step),
+                         parameters=dict(parse_assignment(s, "--set") for s in args.set))
+    out = prepare(args.out or Path("runs") / "sweeps" / scenario.name)
+    bar = None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+        bar = tqdm(unit="run", desc="sweep", leave=False)
+
+    def update(n: int, total: int) -> None:
+        bar.total = total
+        bar.update(n - bar.n)
+    table = run_sweep(scenario, grid, rand, options, _fmu_dir(args), out, args.scheduler, args.workers,
+                      args.keep_runs, update if bar is not None else None, log=(lambda line: None) if args.quiet else print)
+    if bar is not None:
+        bar.close()
+    failed = int((table["status"] != "ok").sum())
+    print(f"{len(table)} runs ({failed} not ok) in {time.perf_counter() - start:.1f} s -> {out / 'sweep.csv'}, "
+          f"{out / 'sweep.parquet'}")
+    return 0
+
+
 def command_env(args: argparse.Namespace) -> int:
     from .hosts import export_lines
     print("\n".join(export_lines()))
@@ -328,6 +366,26 @@ def build_parser() -> argparse.ArgumentParser:
                         help="peak relative change of the lighting over the footage [1]")
     render.add_argument("--seed", type=int, default=0, help="seed of the texture and noise")
     render.set_defaults(func=command_render_video)
+    sweep = sub.add_parser("sweep", help="run a scenario over a grid or random sample of parameters on Dask")
+    sweep.add_argument("scenario", help="scenario CSV (its grid./random. settings define a sweep too)")
+    sweep.add_argument("--grid", action="append", default=[], metavar="INST.VAR=START:STOP:N",
+                       help="a grid axis, e.g. 'controller.frequency [Hz]=0.5:3:6'")
+    sweep.add_argument("--random", action="append", default=[], metavar="INST.VAR=DIST",
+                       help="a random variable: uniform(a,b), normal(mu,sd), loguniform(a,b), choice(a,b,...)")
+    sweep.add_argument("--samples", type=int, help="random draws per grid point")
+    sweep.add_argument("--seed", type=int, help="seed of the random draws (default 0)")
+    sweep.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
+    sweep.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                       help="worker processes of the LocalCluster (default: the cores)")
+    sweep.add_argument("--out", type=Path, help="sweep folder (default runs/sweeps/<scenario>/); rerun to resume")
+    sweep.add_argument("--keep-runs", action="store_true", help="keep every run's results.csv under OUT/runs/")
+    sweep.add_argument("--stop-time", type=float, help="stop time [s] of every run")
+    sweep.add_argument("--set", action="append", default=[], metavar="INST.VAR=VALUE", help="as for run")
+    sweep.add_argument("--step", action="append", default=[], metavar="INST=DT", help="as for run")
+    sweep.add_argument("--coupling", choices=COUPLINGS, help="as for run")
+    sweep.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
+    sweep.add_argument("--quiet", action="store_true", help="print only the last line")
+    sweep.set_defaults(func=command_sweep)
     env = sub.add_parser("env", help="print the shell lines a C/C++ host needs to load the FMUs")
     env.set_defaults(func=command_env)
     interop = sub.add_parser("interop", help="run the SSP in fmpy.ssp, ecospy, libcosimpy and the ecos program "

@@ -31,7 +31,7 @@ def prepare(out_dir: Path) -> Path:
     return out_dir
 
 
-def _atomic_write(path: Path, write) -> None:
+def atomic_write(path: Path, write) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     write(tmp)
     os.replace(tmp, path)
@@ -41,7 +41,7 @@ def write_results(out_dir: Path, frame: pd.DataFrame, units: dict[str, str]) -> 
     """results.csv with headers 'name [unit]'."""
     path = Path(out_dir) / "results.csv"
     labelled = frame.rename(columns={c: f"{c} [{units.get(c, '1')}]" for c in frame.columns})
-    _atomic_write(path, lambda tmp: labelled.to_csv(tmp, index=False, float_format=FLOAT_FORMAT))
+    atomic_write(path, lambda tmp: labelled.to_csv(tmp, index=False, float_format=FLOAT_FORMAT))
     return path
 
 
@@ -68,7 +68,7 @@ def write_summary(out_dir: Path, summary: dict) -> Path:
     """summary.json (NaN written as null)."""
     path = Path(out_dir) / "summary.json"
     clean = json.loads(json.dumps(summary, default=float).replace("NaN", "null"))
-    _atomic_write(path, lambda tmp: tmp.write_text(json.dumps(clean, indent=2, sort_keys=False) + "\n"))
+    atomic_write(path, lambda tmp: tmp.write_text(json.dumps(clean, indent=2, sort_keys=False) + "\n"))
     return path
 
 

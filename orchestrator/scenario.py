@@ -35,7 +35,7 @@ from .errors import UserError, suggest
 from .units import split_name_unit
 
 SETTING = re.compile(r"^#\s*([A-Za-z_*][\w.*]*)\s*(\[[^\]]*\])?\s*=\s*(.*?)\s*$")
-KEYS = ("description", "stop_time", "output_interval", "coupling", "linear", "metrics")
+KEYS = ("description", "stop_time", "output_interval", "coupling", "linear", "metrics", "samples", "seed")
 COUPLINGS = ("gauss-seidel", "jacobi")
 METRICS = ("forward", "drift", "turning", "zigzag", "trajectory")
 DEFAULT_STOP_TIME = 60.0
@@ -80,6 +80,12 @@ class Scenario:
     series: list[Series] = field(default_factory=list)
     metrics: tuple[str, ...] = ()
     sha256: str = ""
+    # a sweep's definition (orchestrator sweep; `run` ignores it): "grid.NAME [unit] =
+    # START:STOP:N" and "random.NAME [unit] = DIST" lines as (name, unit, text, where)
+    grid: list[tuple[str, str | None, str, str]] = field(default_factory=list)
+    random: list[tuple[str, str | None, str, str]] = field(default_factory=list)
+    samples: int | None = None
+    seed: int = 0
 
 
 def parse_number(text: str, where: str, what: str) -> float:
@@ -116,6 +122,16 @@ def positive(value: float, where: str, what: str) -> float:
 
 
 def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, where: str) -> None:
+    for kind in ("grid", "random"):
+        if key.startswith(kind + "."):
+            getattr(scenario, kind).append((key[len(kind) + 1:], unit, text, where))
+            return
+    if key in ("samples", "seed"):
+        number = parse_number(text, where, key)
+        if number != int(number) or number < (1 if key == "samples" else 0):
+            raise ScenarioError(f"{where}: {key} must be a whole number >= {1 if key == 'samples' else 0}, got {text}")
+        setattr(scenario, key, int(number))
+        return
     if "." in key:
         if key.startswith("step."):
             scenario.steps[key[5:]] = Value(positive(parse_number(text, where, key), where, key), unit, where)
@@ -125,7 +141,7 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
         return
     if key not in KEYS:
         raise ScenarioError(f"{where}: unknown setting '{key}'{suggest(key, KEYS)}; settings are "
-                            f"{', '.join(KEYS)}, step.INSTANCE and instance.variable")
+                            f"{', '.join(KEYS)}, step.INSTANCE, instance.variable, grid.NAME and random.NAME")
     if key == "description":
         scenario.description = text
     elif key in ("stop_time", "output_interval"):

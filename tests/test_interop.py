@@ -83,7 +83,7 @@ def test_libcosim_multirate_matches_the_orchestrators_multirate_jacobi(crosschec
 
 def test_ecos_program_runs_the_ssp_with_the_env_lines(fmu_dir, tmp_path):
     """The C++ `ecos` program, set up only by `orchestrator env`'s export lines."""
-    ssp = write_ssp(fish_system(), fmu_dir, tmp_path / "fish.ssp",
+    write_ssp(fish_system(), fmu_dir, tmp_path / "fish.ssp",
                     steps={c.name: STEP for c in fish_system().components}, stop_time=2.0, parameters=CASE)
     env_lines = subprocess.run([sys.executable, "-m", "orchestrator.cli", "env"], capture_output=True,
                                text=True, check=True).stdout

@@ -190,7 +190,8 @@ class Scene:
         return cover
 
     def frames(self):
-        look, camera, times = self.look, self.camera, self.times
+        """Yield (time [s], grey uint8 frame) for every frame of the window."""
+        look, times = self.look, self.times
         rng = np.random.default_rng(look.seed)
         bottom = _bottom(look, rng)
         for i, t in enumerate(times):

@@ -1,0 +1,159 @@
+"""Running a sweep's points on Dask, resuming, and writing its table and plots (the
+definitions and the worker's task are in sweep.py)."""
+from __future__ import annotations
+
+import json
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Callable
+
+import pandas as pd
+
+from .errors import UserError
+from .rundir import atomic_write
+from .sweep import Axis, point_key, points, run_point
+
+FMU_NAMES = ("FishCurrent.fmu", "FishController.fmu", "FishPropulsion.fmu", "FishBody.fmu")
+
+
+@contextmanager
+def dask_client(scheduler: str | None, workers: int):
+    """A Dask client: on the scheduler at `scheduler`, else on a new LocalCluster of
+    `workers` single-threaded worker processes on this machine."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as error:
+            raise UserError(f"--scheduler {scheduler}: cannot connect: {error}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=40)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def _option_values(options) -> dict:
+    return {"stop_time": options.stop_time, "coupling": options.coupling, "steps": options.steps,
+            "parameters": options.parameters}
+
+
+def _done(folder: Path) -> dict[int, dict]:
+    rows = {}
+    for path in folder.glob("*.json"):
+        try:
+            row = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue                      # a half-written file: run that point again
+        rows[row["point"]] = row
+    return rows
+
+
+def run_sweep(scenario, grid: list[Axis], rand: list[Axis], options, fmu_dir: Path, out: Path,
+              scheduler: str | None = None, workers: int = 2, keep_runs: bool = False,
+              progress: Callable[[int, int], None] | None = None, log=print) -> pd.DataFrame:
+    """Run every point not yet in `out`, then write sweep.csv, sweep.parquet and plots."""
+    out = Path(out)
+    (out / "points").mkdir(parents=True, exist_ok=True)
+    text = Path(scenario.path).read_text(encoding="utf-8-sig")
+    values = _option_values(options)
+    plan = points(grid, rand, scenario.samples, scenario.seed)
+    axes = {a.column: (a.name, a.unit) for a in grid + rand}
+    keys = [point_key(text, {k: repr(v) for k, v in values.items()}, p) for p in plan]
+    done = {i: r for i, r in _done(out / "points").items() if i < len(keys) and r.get("key") == keys[i]}
+    todo = [i for i in range(len(plan)) if i not in done]
+    definition = json.dumps({
+        "scenario": str(scenario.path), "points": len(plan), "grid": {a.column: list(a.values) for a in grid},
+        "random": {a.column: [a.distribution, *a.arguments] for a in rand}, "samples": scenario.samples,
+        "seed": scenario.seed}, indent=2)
+    atomic_write(out / "sweep.json", lambda tmp: tmp.write_text(definition))
+    log(f"{len(plan)} points, {len(done)} already done, {len(todo)} to run")
+    if todo:
+        missing = [n for n in FMU_NAMES if not (Path(fmu_dir) / n).exists()]
+        if missing:
+            raise UserError(f"{fmu_dir}: missing {', '.join(missing)} (python build.py)")
+        fmus = {n: (Path(fmu_dir) / n).read_bytes() for n in FMU_NAMES}
+        keep = str((out / "runs").resolve()) if keep_runs else None
+        from dask.distributed import as_completed
+        with dask_client(scheduler, workers) as client:
+            shared = client.scatter(fmus, broadcast=True)
+            futures = [client.submit(run_point, i, keys[i], scenario.name, text, values, plan[i], axes, shared, keep,
+                                     key=f"robofish-point-{keys[i]}", pure=False) for i in todo]
+            for n, future in enumerate(as_completed(futures), start=1):
+                row = future.result()
+                text_row = json.dumps(row, default=_jsonable)
+                atomic_write(out / "points" / f"{row['point']:05d}.json", lambda tmp: tmp.write_text(text_row))
+                done[row["point"]] = row
+                if progress is not None:
+                    progress(n, len(todo))
+    table = pd.DataFrame([done[i] for i in sorted(done)])
+    _write_table(table, out)
+    plot_sweep(table, grid, rand, out)
+    return table
+
+
+def _jsonable(value):
+    if hasattr(value, "item"):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON")
+
+
+def _write_table(table: pd.DataFrame, out: Path) -> None:
+    atomic_write(out / "sweep.csv", lambda tmp: table.to_csv(tmp, index=False))
+    atomic_write(out / "sweep.parquet", lambda tmp: table.to_parquet(tmp, index=False))
+
+
+def metric_columns(table: pd.DataFrame, axes: list[Axis]) -> list[str]:
+    """The numeric result columns worth plotting."""
+    skip = {"point", "key", "status", "error", "wall_time_s", "simulated_time_s", *(a.column for a in axes)}
+    return [c for c in table.columns if c not in skip and pd.api.types.is_numeric_dtype(table[c])
+            and table[c].notna().any()]
+
+
+def plot_sweep(table: pd.DataFrame, grid: list[Axis], rand: list[Axis], out: Path) -> list[Path]:
+    """One figure per metric: a line over one swept variable (one line per value of a
+    second grid axis), a heat map over two grid axes, a scatter for random axes."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    axes = grid + rand
+    ok = table[table["status"] == "ok"]
+    paths = []
+    for metric in metric_columns(table, axes):
+        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+        if len(grid) == 2 and not rand:
+            pivot = ok.pivot_table(index=grid[1].column, columns=grid[0].column, values=metric)
+            image = ax.pcolormesh(pivot.columns, pivot.index, pivot.to_numpy(), shading="nearest", cmap="viridis")
+            fig.colorbar(image, ax=ax, label=metric)
+            ax.set_xlabel(grid[0].column)
+            ax.set_ylabel(grid[1].column)
+        else:
+            x = axes[0].column
+            groups = ok.groupby(grid[1].column) if len(grid) >= 2 else [(None, ok)]
+            for value, part in groups:
+                part = part.sort_values(x)
+                style = "o" if rand else "o-"
+                ax.plot(part[x], part[metric], style, ms=4, label=None if value is None else f"{grid[1].column} = {value:g}")
+            if len(grid) >= 2:
+                ax.legend(fontsize=8)
+            ax.set_xlabel(x)
+            ax.set_ylabel(metric)
+            ax.grid(alpha=0.3)
+        failed = int((table["status"] != "ok").sum())
+        ax.set_title(f"{metric}" + (f" ({failed} failed runs not shown)" if failed else ""), fontsize=10)
+        fig.tight_layout()
+        path = out / f"sweep_{metric}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
