@@ -13,6 +13,7 @@
     orchestrator sweep SCENARIO.csv [--grid INST.VAR=START:STOP:N]... [--random INST.VAR=DIST]...
                        [--samples N] [--seed S] [--scheduler tcp://HOST:PORT] [--workers N] [--out DIR]
                        [--keep-runs] [--stop-time T] [--set ...] [--step ...] [--coupling ...]
+    orchestrator gui [--port P] [--host 127.0.0.1]
     orchestrator env
     orchestrator interop [--stop-time T] [--step H] [--fmu-dir DIR]
 
@@ -30,12 +31,9 @@ from pathlib import Path
 import pandas as pd
 
 from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
-from .errors import RunError, UserError
-from .fishdraw import fish_geometry
-from .master import RunOptions, simulate
-from .metrics import compute
-from .monolithic import simulate_monolithic
-from .rundir import prepare, versions, write_results, write_summary
+from .errors import UserError
+from .master import RunOptions
+from .rundir import prepare
 from .scenario import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
 from .system import fish_system
 
@@ -77,7 +75,7 @@ def _fmu_dir(args: argparse.Namespace) -> Path:
 
 
 def command_run(args: argparse.Namespace) -> int:
-    start = time.perf_counter()
+    from .runs import execute
     path = find_scenario(args.scenario, SCENARIO_DIR)
     scenario = load_scenario(path)
     options = RunOptions(stop_time=args.stop_time, coupling=args.coupling,
@@ -86,56 +84,17 @@ def command_run(args: argparse.Namespace) -> int:
     out_dir = prepare(args.out or Path("runs") / (scenario.name + ("_monolithic" if args.monolithic else "")))
     fmu_dir = None if args.monolithic else _fmu_dir(args)
     update, bar = _progress_bar(args.quiet)
-    base = {"scenario": {"file": str(path), "name": scenario.name, "description": scenario.description,
-                         "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
-            "versions": versions()}
     try:
-        if args.monolithic:
-            result = simulate_monolithic(fish_system(), scenario, options)
-        else:
-            result = simulate(fish_system(), scenario, fmu_dir, options, progress=update)
-    except RunError as error:           # failed before the first step: nothing to keep but the reason
-        write_summary(out_dir, {"status": "failed", "error": str(error), **base})
-        raise
+        summary = execute(scenario, options, out_dir, fmu_dir, update, plots=not args.no_plots)
     finally:
         if bar is not None:
             bar.close()
-    write_results(out_dir, result.frame, result.units)
-    wall = time.perf_counter() - start
-    simulated = float(result.frame["time"].iloc[-1])
-    summary = {
-        "status": result.status,
-        "error": result.error,
-        "stop_time_s": result.stop_time,
-        "simulated_time_s": simulated,
-        "wall_time_s": wall,
-        "real_time_factor": simulated / wall if wall > 0 else None,
-        "load_time_s": result.load_time_s,
-        "simulation_time_s": result.simulation_time_s,
-        "do_step_calls": result.do_steps,
-        "time_per_instance_s": result.instance_time_s,
-        "master_time_s": result.simulation_time_s - sum(result.instance_time_s.values()),
-        "coupling": result.coupling,
-        "base_step_s": result.base_step,
-        "steps_s": result.steps,
-        "parameters": result.parameters,
-        "gm_seed": int(result.parameters.get("current.gm_seed", 0)),
-        "fish": fish_geometry(result.parameters),
-        **base,
-    }
-    summary.update(compute(result.frame, scenario.metrics) if result.status == "ok" else {})
-    write_summary(out_dir, summary)
-    if not args.no_plots and result.status == "ok":
-        from .plots import all_figures
-        from .report import write_report
-        all_figures(out_dir)
-        write_report(out_dir)
     if not args.quiet:
         _report(summary, out_dir)
-    if result.status != "ok":
-        print(f"orchestrator: run {result.status}: {result.error} (results up to t = {simulated:g} s in {out_dir})",
-              file=sys.stderr)
-        return 130 if result.status == "interrupted" else 1
+    if summary["status"] != "ok":
+        print(f"orchestrator: run {summary['status']}: {summary['error']} "
+              f"(results up to t = {summary['simulated_time_s']:g} s in {out_dir})", file=sys.stderr)
+        return 130 if summary["status"] == "interrupted" else 1
     return 0
 
 
@@ -281,6 +240,15 @@ def command_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_gui(args: argparse.Namespace) -> int:
+    import uvicorn
+    from .gui.app import create_app
+    app = create_app(SCENARIO_DIR, _fmu_dir(args), Path(args.runs))
+    print(f"RoboFish fish designer on http://{args.host}:{args.port}/  (Ctrl-C stops it)", flush=True)
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    return 0
+
+
 def command_env(args: argparse.Namespace) -> int:
     from .hosts import export_lines
     print("\n".join(export_lines()))
@@ -386,6 +354,12 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
     sweep.add_argument("--quiet", action="store_true", help="print only the last line")
     sweep.set_defaults(func=command_sweep)
+    gui = sub.add_parser("gui", help="the fish designer: a local web page to shape the fish and watch it swim")
+    gui.add_argument("--port", type=int, default=8765, help="port (default 8765)")
+    gui.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    gui.add_argument("--runs", default=str(Path("runs") / "gui"), help="folder for the page's runs (default runs/gui/)")
+    gui.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
+    gui.set_defaults(func=command_gui)
     env = sub.add_parser("env", help="print the shell lines a C/C++ host needs to load the FMUs")
     env.set_defaults(func=command_env)
     interop = sub.add_parser("interop", help="run the SSP in fmpy.ssp, ecospy, libcosimpy and the ecos program "

@@ -216,6 +216,14 @@ def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Va
     return resolved
 
 
+def driven_series(scenario: Scenario, options: RunOptions) -> list[Series]:
+    """The scenario's input columns, less those the options set to a value (--set on an
+    input a column drives replaces the column: the value holds from t = 0)."""
+    def overridden(target: str) -> bool:
+        return target in options.parameters or f"*.{target.split('.', 1)[1]}" in options.parameters
+    return [s for s in scenario.series if not overridden(s.target)]
+
+
 def _schedule(series: Series, var, step: float, count: int) -> np.ndarray:
     """Value of a scenario column at each of `count` step starts of an FMU [SI]."""
     values = np.array([convert(series.origin + f": {series.target}", v, series.unit, var.unit)
@@ -282,7 +290,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         inst.in_vrs.append(var.valueReference)
         inst.in_sources.append(index[conn.source])
     scheduled_vrs: dict[str, list[int]] = {name: [] for name in instances}
-    for series in scenario.series:
+    for series in driven_series(scenario, options):
         inst, var = _variable(instances, series.target, series.origin)
         if var.causality != "input":
             raise UserError(f"{series.origin}: column {series.target} is an {var.causality}; "

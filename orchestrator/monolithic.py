@@ -34,7 +34,7 @@ from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust
 from robofish.propulsor import propulsor
 
 from .errors import RunError, UserError
-from .master import RunOptions, RunResult, _schedule, resolve_parameters, timeline
+from .master import RunOptions, RunResult, _schedule, driven_series, resolve_parameters, timeline
 from .scenario import Scenario
 from .system import System
 
@@ -116,7 +116,7 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     ctrl_vars = instances[ctrl_name].variables
     n_samples = math.ceil(n_ticks / r_ctrl)
     schedules = {}
-    for series in scenario.series:
+    for series in driven_series(scenario, options):
         inst_name, _, var_name = series.target.partition(".")
         if inst_name != ctrl_name:
             raise UserError(f"{series.origin}: the monolithic model takes time series on {ctrl_name} inputs only, "

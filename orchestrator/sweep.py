@@ -4,8 +4,8 @@ A sweep runs one scenario once per point. Points are the Cartesian product of th
 axes (`inst.var [unit]=START:STOP:N`, N values from START to STOP), times `samples`
 random draws of the random variables (`inst.var [unit]=uniform(a,b)`, `normal(mu,sd)`,
 `loguniform(a,b)`, `choice(a,b,...)`, drawn with numpy's generator from `seed`). A
-swept variable is set as a parameter or input start value; if the scenario drives it
-with a column, the column is dropped for the sweep.
+swept variable is set as a parameter or input start value, as --set does (a column
+that drives it is replaced, master.driven_series).
 
 Every point is a task on a Dask cluster (a LocalCluster of worker processes, or an
 existing scheduler): the worker gets the scenario's text and the FMUs' bytes
@@ -166,8 +166,6 @@ def run_point(index: int, key: str, scenario_name: str, scenario_text: str, opti
             path = Path(tmp) / f"{scenario_name}.csv"
             path.write_text(scenario_text)
             scenario = load_scenario(path)
-        swept = {axes[column][0] for column in point}
-        scenario.series = [s for s in scenario.series if s.target not in swept]
         parameters = dict(options["parameters"])
         parameters.update({axes[c][0]: Value(v, axes[c][1], "sweep") for c, v in point.items()})
         run_options = RunOptions(stop_time=options["stop_time"], coupling=options["coupling"],

@@ -3,10 +3,12 @@ scenario parsing and the one-line errors a user gets."""
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from orchestrator.errors import UserError
@@ -134,3 +136,11 @@ def test_list_names_every_scenario_with_its_description():
     for name in ("forward", "current_drift", "turning_circle", "zigzag", "trajectory"):
         line = next(line for line in done.stdout.splitlines() if line.startswith(name))
         assert len(line.split(None, 1)[1]) > 10
+
+
+def test_set_on_an_input_a_column_drives_replaces_the_column(run_scenario):
+    code, out, _ = run_scenario("forward", "--stop-time", "1", "--set", "controller.frequency [Hz]=2", "--no-plots")
+    assert code == 0
+    frame = pd.read_csv(out / "results.csv")
+    assert set(frame["controller.tail_frequency [Hz]"]) == {2.0}
+    assert frame["controller.tail_undulation_angle [rad]"].iloc[-1] == pytest.approx(math.radians(42))   # the column

@@ -1,0 +1,209 @@
+"""The fish designer's model: its controls (what a user sets, in which unit, onto which
+FMU variable), presets, the checks (the CLI's own, via the parameter resolution), the
+outline drawings, and designs to and from scenario files.
+
+Lengths are shown in mm and angles in degrees (the user's edge); everything handed on
+is a scenario value with that unit, converted to SI by the same code as `--set`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robofish.parameters import Fish, flatten, unflatten
+
+from .. import fishdraw
+from ..errors import UserError
+from ..monolithic import resolve_without_fmus
+from ..scenario import Value, load_scenario
+from ..system import fish_system
+from ..units import CONVERSIONS
+
+
+@dataclass(frozen=True)
+class Control:
+    """One field of the page."""
+    id: str
+    label: str
+    unit: str              # shown and sent in this unit
+    target: str            # scenario name it sets ('*.x' = every instance with x)
+    default: float
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = True   # low itself not allowed
+    high_open: bool = True
+    group: str = "fish"
+
+
+def _fish_controls() -> list[Control]:
+    labels = {"nose_length": "nose length", "body_length": "body length (behind the nose)",
+              "body_radius": "body radius", "fin_span": "caudal fin span", "fin_chord": "caudal fin chord"}
+    out = []
+    for name, value, meta in flatten(Fish()):
+        if name in labels or name.startswith("link_"):
+            label = labels.get(name) or f"tail link {name.split('_')[1]} length"
+            out.append(Control(name, label, "mm", f"*.{name}", round(value * 1000, 6), low=0.0))
+    return out
+
+
+CONTROLS = _fish_controls() + [
+    Control("frequency", "tail-beat frequency", "Hz", "controller.frequency", 1.0, 0.0, None, False,
+            group="swimming"),
+    Control("undulation_angle", "undulation angle", "deg", "controller.undulation_angle", 42.0, 0.0, 90.0, False,
+            group="swimming"),
+    Control("bias", "tail bias (open loop)", "deg", "controller.bias", 0.0, -90.0, 90.0, group="swimming"),
+    Control("current_speed", "current speed", "m/s", "current.current_speed", 0.0, 0.0, None, False, group="water"),
+    Control("current_direction", "current direction (to, from north)", "deg", "current.current_direction", 90.0,
+            group="water"),
+    Control("stop_time", "simulated time", "s", "stop_time", 20.0, 0.0, 3600.0, high_open=False, group="run"),
+]
+BY_ID = {c.id: c for c in CONTROLS}
+
+# Body-caudal-fin swimmers scaled into the model's layout (nose, hull, four links, fin).
+PRESETS = {
+    "carp": {"label": "Common carp (Cyprinus carpio), 0.45 m robotic carp: the model's default fish",
+             "source": "Majeed & Ali 2014 (the paper's carp); proportions of robotic carps after Hu et al. 2006",
+             "values": {c.id: c.default for c in CONTROLS}},
+    "trout": {"label": "Rainbow trout (Oncorhynchus mykiss), 0.30 m, subcarangiform",
+              "source": "Webb 1971, J. Exp. Biol. 55: trout of about 0.3 m swim at 2-4 Hz with a tail "
+                        "amplitude near 0.2 L; slender body (depth about 0.2 L)",
+              "values": {"nose_length": 45, "body_length": 150, "body_radius": 27, "link_1_length": 30,
+                         "link_2_length": 25, "link_3_length": 20, "link_4_length": 15, "fin_span": 60,
+                         "fin_chord": 25, "frequency": 3.0, "undulation_angle": 35.0}},
+    "mackerel": {"label": "Atlantic mackerel (Scomber scombrus), 0.30 m, carangiform",
+                 "source": "Videler & Hess 1984, J. Exp. Biol. 109: mackerel of about 0.3 m, tail beats "
+                           "of 3-8 Hz, wave length about 1 L; stiff fore-body, narrow peduncle, forked tail",
+                 "values": {"nose_length": 50, "body_length": 170, "body_radius": 25, "link_1_length": 25,
+                            "link_2_length": 20, "link_3_length": 15, "link_4_length": 10, "fin_span": 70,
+                            "fin_chord": 20, "frequency": 4.0, "undulation_angle": 30.0}},
+}
+
+
+def scenarios(folder: Path) -> list[str]:
+    """Names of the scenarios the page offers (scenarios/*.csv)."""
+    return sorted(p.stem for p in Path(folder).glob("*.csv"))
+
+
+def spec() -> dict:
+    """What the page needs to draw and check its fields."""
+    return {"controls": [c.__dict__ for c in CONTROLS], "presets": PRESETS}
+
+
+def local_errors(design: dict) -> dict[str, str]:
+    """The field checks the page also makes: a number, within the control's range."""
+    errors = {}
+    for c in CONTROLS:
+        raw = design.get(c.id, c.default)
+        try:
+            value = float(raw)
+        except (TypeError, ValueError):
+            errors[c.id] = f"'{raw}' is not a number"
+            continue
+        if not math.isfinite(value):
+            errors[c.id] = "must be a finite number"
+        elif c.low is not None and (value <= c.low if c.low_open else value < c.low):
+            errors[c.id] = f"must be {'>' if c.low_open else '>='} {c.low:g} {c.unit}"
+        elif c.high is not None and (value >= c.high if c.high_open else value > c.high):
+            errors[c.id] = f"must be {'<' if c.high_open else '<='} {c.high:g} {c.unit}"
+    return errors
+
+
+def parameters(design: dict) -> dict[str, Value]:
+    """The design as scenario values (origin = the control's id), without stop_time."""
+    return {c.target: Value(float(design.get(c.id, c.default)), c.unit, c.id) for c in CONTROLS
+            if c.target != "stop_time"}
+
+
+def validate(design: dict) -> dict[str, str]:
+    """Errors by control id: the page's checks, then the CLI's (physical ranges and the
+    cross-checks of the parameter records, e.g. a hull radius below half its length)."""
+    errors = local_errors(design)
+    if errors:
+        return errors
+    try:
+        resolve_without_fmus(fish_system(), parameters(design))
+    except UserError as error:
+        origin, _, message = str(error).partition(": ")
+        errors[origin if origin in BY_ID else "body_radius"] = message
+    return errors
+
+
+def fish_of(design: dict) -> Fish:
+    """The Fish record of a (valid) design (its other fields the defaults)."""
+    return unflatten(Fish, {c.id: float(design.get(c.id, c.default)) / 1000.0 for c in CONTROLS if c.unit == "mm"})
+
+
+def outline(design: dict) -> dict:
+    """Top and side view of the fish at rest [m], body frame (x forward, y starboard,
+    z down), and the x of each servo (the tail joints), as the paper's Fig. 6 marks."""
+    fish = fish_of(design)
+    hx, hy = fishdraw.hull_outline(fish, 72)
+    gx, gy = fishdraw.gill_line(fish)
+    x, y = fishdraw.tail_chain(fish, np.zeros(len(fish.link_lengths)))
+    tail_half = fish.body_radius * np.linspace(0.55, 0.12, len(x))
+    return {"hull_top": [hx.tolist(), hy.tolist()], "gill": [gx.tolist(), gy.tolist()],
+            "tail_top": [x.tolist() + x[::-1].tolist(), (tail_half.tolist() + (-tail_half[::-1]).tolist())],
+            "hull_side": [hx.tolist(), hy.tolist()],
+            "fin_side": [[x[-2], x[-1], x[-1], x[-2]], [-0.15 * fish.fin_span, -fish.fin_span / 2,
+                                                          fish.fin_span / 2, 0.15 * fish.fin_span]],
+            "servos": x[:len(fish.link_lengths)].tolist(), "chain": [x.tolist(), y.tolist()],
+            "total_length": fish.total_length, "semi_length": fish.semi_length}
+
+
+def scenario_text(design: dict, base: Path) -> str:
+    """The design as a scenario file: the scenario `base` with the design's values as
+    settings, less the base's settings and columns for what the design sets."""
+    import csv
+    import io
+
+    from ..scenario import SETTING
+    from ..units import split_name_unit
+
+    targets = {c.target for c in CONTROLS}
+    kept, table = [], []
+    for line in Path(base).read_text(encoding="utf-8-sig").splitlines():
+        match = SETTING.match(line.strip())
+        if line.strip().startswith("#"):
+            if not match or match.group(1) not in targets:
+                kept.append(line)
+        elif line.strip():
+            table.append(next(csv.reader(io.StringIO(line), skipinitialspace=True)))
+    kept.append(f"# RoboFish fish designer: the '{Path(base).stem}' scenario with this design")
+    kept += [f"# {c.target} [{c.unit}] = {float(design.get(c.id, c.default)):g}" for c in CONTROLS
+             if c.target != "stop_time"]
+    kept.append(f"# stop_time = {float(design.get('stop_time', BY_ID['stop_time'].default)):g}")
+    if table:
+        keep = [i for i, h in enumerate(table[0]) if i == 0 or split_name_unit(h)[0] not in targets]
+        if len(keep) > 1:
+            out = io.StringIO()
+            csv.writer(out, lineterminator="\n").writerows([[row[i] for i in keep] for row in table])
+            kept.append(out.getvalue().rstrip("\n"))
+    return "\n".join(kept) + "\n"
+
+
+def design_from_scenario(path: Path) -> dict:
+    """The controls' values a scenario file sets (others keep their defaults)."""
+    scenario = load_scenario(path)
+    design = {c.id: c.default for c in CONTROLS}
+    design["stop_time"] = scenario.stop_time
+    for c in CONTROLS:
+        value = scenario.parameters.get(c.target)
+        if value is not None:
+            design[c.id] = _in_unit(value, c)
+    for series in scenario.series:
+        for c in CONTROLS:
+            if series.target == c.target:
+                design[c.id] = _in_unit(Value(float(series.values[0]), series.unit, series.origin), c)
+    return design
+
+
+def _in_unit(value: Value, control: Control) -> float:
+    """A scenario value in the control's unit (no unit: SI)."""
+    def factor(unit):
+        return CONVERSIONS[unit][1] if unit in CONVERSIONS else 1.0
+    if value.unit == control.unit:
+        return value.value
+    return value.value * factor(value.unit) / factor(control.unit)

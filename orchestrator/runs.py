@@ -1,0 +1,67 @@
+"""One run of a scenario into its run directory, as `orchestrator run` and the GUI do
+it: simulate (co-simulation, or the monolithic reference when `fmu_dir` is None), write
+results.csv and summary.json, then the figures and report.html."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Callable
+
+from .errors import RunError
+from .fishdraw import fish_geometry
+from .master import RunOptions, simulate
+from .metrics import compute
+from .monolithic import simulate_monolithic
+from .rundir import versions, write_results, write_summary
+from .scenario import Scenario
+from .system import fish_system
+
+
+def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Path | None,
+            progress: Callable[[int, int], None] | None = None, plots: bool = True) -> dict:
+    """Run `scenario` into `out_dir`; return the summary (also when the run failed or was
+    interrupted: its results up to the last good step are written). RunError if it
+    failed before its first step (summary.json then holds only the reason)."""
+    start = time.perf_counter()
+    base = {"scenario": {"file": str(scenario.path), "name": scenario.name, "description": scenario.description,
+                         "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
+            "versions": versions()}
+    try:
+        if fmu_dir is None:
+            result = simulate_monolithic(fish_system(), scenario, options)
+        else:
+            result = simulate(fish_system(), scenario, fmu_dir, options, progress=progress)
+    except RunError as error:
+        write_summary(out_dir, {"status": "failed", "error": str(error), **base})
+        raise
+    write_results(out_dir, result.frame, result.units)
+    wall = time.perf_counter() - start
+    simulated = float(result.frame["time"].iloc[-1])
+    summary = {
+        "status": result.status,
+        "error": result.error,
+        "stop_time_s": result.stop_time,
+        "simulated_time_s": simulated,
+        "wall_time_s": wall,
+        "real_time_factor": simulated / wall if wall > 0 else None,
+        "load_time_s": result.load_time_s,
+        "simulation_time_s": result.simulation_time_s,
+        "do_step_calls": result.do_steps,
+        "time_per_instance_s": result.instance_time_s,
+        "master_time_s": result.simulation_time_s - sum(result.instance_time_s.values()),
+        "coupling": result.coupling,
+        "base_step_s": result.base_step,
+        "steps_s": result.steps,
+        "parameters": result.parameters,
+        "gm_seed": int(result.parameters.get("current.gm_seed", 0)),
+        "fish": fish_geometry(result.parameters),
+        **base,
+    }
+    summary.update(compute(result.frame, scenario.metrics) if result.status == "ok" else {})
+    write_summary(out_dir, summary)
+    if plots and result.status == "ok":
+        from .plots import all_figures
+        from .report import write_report
+        all_figures(out_dir)
+        write_report(out_dir)
+    return summary
