@@ -127,6 +127,9 @@ def validate(design: dict) -> dict[str, str]:
         resolve_without_fmus(fish_system(), parameters(design))
     except UserError as error:
         origin, _, message = str(error).partition(": ")
+        instance = message.split(".", 1)[0]
+        if instance in fish_system().kinds():            # 'controller.body_radius ...' -> 'body_radius ...'
+            message = message[len(instance) + 1:]
         errors[origin if origin in BY_ID else "body_radius"] = message
     return errors
 

@@ -102,6 +102,7 @@ function drawOutline(o) {
   $("tail-top").setAttribute("d", path(o.tail_top[0], o.tail_top[1], map, true));
   $("hull-side").setAttribute("d", path(o.hull_side[0], o.hull_side[1], map, true));
   $("fin-side").setAttribute("d", path(o.fin_side[0], o.fin_side[1], map, true));
+  $("tail-side").setAttribute("d", path(o.chain[0], o.chain[0].map(() => 0), map, false));
   for (const view of ["top", "side"]) {
     const g = $("servos-" + view);
     g.innerHTML = "";
