@@ -42,7 +42,7 @@ def _fish_controls() -> list[Control]:
     labels = {"nose_length": "nose length", "body_length": "body length (behind the nose)",
               "body_radius": "body radius", "fin_span": "caudal fin span", "fin_chord": "caudal fin chord"}
     out = []
-    for name, value, meta in flatten(Fish()):
+    for name, value, _ in flatten(Fish()):
         if name in labels or name.startswith("link_"):
             label = labels.get(name) or f"tail link {name.split('_')[1]} length"
             out.append(Control(name, label, "mm", f"*.{name}", round(value * 1000, 6), low=0.0))

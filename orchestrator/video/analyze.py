@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pandas as pd
 
@@ -23,7 +22,7 @@ from ..errors import UserError
 from .frames import Footage, open_footage
 from .kinematics import cycle_figures, measure, swimming_speed
 from .midline import Midline, find_midline, head_first_score
-from .segment import background_model, fish_mask
+from .segment import Blob, background_model, fish_mask
 
 POINTS = 21
 MAX_MISSING = 0.5
@@ -41,7 +40,7 @@ class Settings:
 @dataclass
 class Track:
     """Per-frame results; None where no fish was found."""
-    masks: list[np.ndarray | None]
+    masks: list[Blob | None]
     lines: list[Midline | None]
     centroids: list[np.ndarray | None]
 
@@ -67,11 +66,7 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
         line = find_midline(mask, POINTS) if mask is not None else None
         masks.append(mask if line is not None else None)
         lines.append(line)
-        if line is None:
-            centroids.append(None)
-        else:
-            m = cv2.moments(mask, binaryImage=True)
-            centroids.append(np.array([m["m10"] / m["m00"], m["m01"] / m["m00"]]))
+        centroids.append(None if line is None else mask.centroid())
     found = [i for i, line in enumerate(lines) if line is not None]
     missing = [i for i, line in enumerate(lines) if line is None]
     if not found:

@@ -57,8 +57,7 @@ def annotate(frame: np.ndarray, mask, line, settings) -> np.ndarray:
     if line is None:
         cv2.putText(image, "no fish", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.6, RED, 1)
         return image
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    cv2.drawContours(image, contours, -1, GREEN, 1)
+    cv2.drawContours(image, mask.contours(), -1, GREEN, 1)
     pts = np.round(line.points).astype(np.int32)
     cv2.polylines(image, [pts], False, RED, 1)
     m = measure(mask, line, settings.head_fraction, settings.pivot_fraction)

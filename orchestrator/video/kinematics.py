@@ -34,6 +34,7 @@ from scipy.signal import detrend
 
 from ..errors import UserError
 from .midline import Midline, head_axis
+from .segment import Blob
 
 
 @dataclass(frozen=True)
@@ -45,11 +46,11 @@ class FrameMeasure:
     lateral: np.ndarray          # every midline point's lateral displacement
 
 
-def measure(mask: np.ndarray, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
-    """Body axis, tip displacement and tail angle of a head-first midline in `mask`."""
+def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
+    """Body axis, tip displacement and tail angle of the fish `blob` with its head-first midline."""
     pts = line.points
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]) / max(line.length, 1e-9)
-    centre, forward = head_axis(mask, line, head_fraction)
+    centre, forward = head_axis(blob, line, head_fraction)
     normal = np.array([-forward[1], forward[0]])
     lateral = (pts - centre) @ normal
     pivot = np.array([np.interp(pivot_fraction, s, pts[:, k]) for k in (0, 1)])

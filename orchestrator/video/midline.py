@@ -11,7 +11,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from skimage.morphology import skeletonize
 
-PAD = 2
+from .segment import Blob
+
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
@@ -87,11 +88,9 @@ def _resample(path: np.ndarray, n: int) -> np.ndarray:
     return np.column_stack([np.interp(target, s, path[:, 0]), np.interp(target, s, path[:, 1])])
 
 
-def find_midline(mask: np.ndarray, n: int = 21) -> Midline | None:
-    """The midline of the mask's shape, or None if the shape has no usable skeleton."""
-    ys, xs = np.nonzero(mask)
-    y0, x0 = max(0, ys.min() - PAD), max(0, xs.min() - PAD)
-    crop = mask[y0:ys.max() + PAD + 1, x0:xs.max() + PAD + 1].astype(bool)
+def find_midline(blob: Blob, n: int = 21) -> Midline | None:
+    """The midline of the fish's shape, or None if the shape has no usable skeleton."""
+    crop, x0, y0 = blob.crop.astype(bool), blob.x0, blob.y0
     skeleton = skeletonize(crop)
     if skeleton.sum() < 3:
         return None
@@ -113,13 +112,12 @@ def head_first_score(line: Midline) -> float:
     return float(front - back)
 
 
-def head_axis(mask: np.ndarray, line: Midline, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+def head_axis(blob: Blob, line: Midline, fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Centre and unit forward direction (x, y) of the head segment: the principal axis
-    of the mask pixels within `fraction` of the length behind the snout, the cut made
+    of the fish's pixels within `fraction` of the length behind the snout, the cut made
     square to the axis (found twice, starting from the midline's head chord). The
     skeleton bends near the ends and with the tail; a rigid head's pixels do not."""
-    ys, xs = np.nonzero(mask)
-    pixels = np.column_stack([xs, ys]).astype(float)
+    pixels = blob.pixels()
     snout = line.points[0]
     k = max(1, int(round(fraction * (len(line.points) - 1))))
     forward = snout - line.points[k]

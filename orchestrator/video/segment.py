@@ -22,6 +22,34 @@ import numpy as np
 SAMPLES_PER_WINDOW = 25
 PERCENTILE = 85        # of the samples, for a dark fish (15 for a light one)
 MIN_AREA_PX = 40
+PAD = 2                # px of margin around the fish's bounding box
+
+
+@dataclass(frozen=True)
+class Blob:
+    """The fish's mask cropped to its bounding box plus PAD pixels (uint8, 1 inside),
+    its corner at (x0, y0) in the frame: a frame's worth of masks costs kilobytes."""
+    x0: int
+    y0: int
+    crop: np.ndarray
+
+    def pixels(self) -> np.ndarray:
+        """(n, 2) frame coordinates (x, y) of the fish's pixels."""
+        ys, xs = np.nonzero(self.crop)
+        return np.column_stack([xs + self.x0, ys + self.y0]).astype(float)
+
+    def values(self, image: np.ndarray) -> np.ndarray:
+        """The pixels of a frame-sized `image` that the fish covers."""
+        h, w = self.crop.shape
+        return image[self.y0:self.y0 + h, self.x0:self.x0 + w][self.crop > 0]
+
+    def contours(self) -> list:
+        """The outline, in frame coordinates (OpenCV contours)."""
+        return cv2.findContours(self.crop, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(self.x0, self.y0))[0]
+
+    def centroid(self) -> np.ndarray:
+        m = cv2.moments(self.crop, binaryImage=True)
+        return np.array([m["m10"] / m["m00"] + self.x0, m["m01"] / m["m00"] + self.y0])
 
 
 @dataclass
@@ -74,9 +102,9 @@ def fish_is_dark(stack: np.ndarray, indices: np.ndarray, median: Background) -> 
     votes = []
     for k in np.linspace(0, len(stack) - 1, min(7, len(stack))).astype(int):
         diff = stack[k] - median.at(indices[k])
-        mask = fish_mask(None, median.at(indices[k]), diff=diff)
-        if mask is not None:
-            votes.append(float(diff[mask > 0].mean()) < 0)
+        blob = fish_mask(None, median.at(indices[k]), diff=diff)
+        if blob is not None:
+            votes.append(float(blob.values(diff).mean()) < 0)
     return not votes or np.mean(votes) >= 0.5
 
 
@@ -105,9 +133,9 @@ def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarra
     return image / np.maximum(surface, 1e-3)
 
 
-def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray | None = None) -> np.ndarray | None:
-    """The fish's mask (uint8, 1 inside) in `frame` (or given its normalised difference
-    from the background), or None when nothing fish-sized differs."""
+def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray | None = None) -> Blob | None:
+    """The fish in `frame` (or given its normalised difference from the background), or
+    None when nothing fish-sized differs."""
     diff = relit(normalised(frame), background) - background if diff is None else diff
     diff = cv2.GaussianBlur(np.abs(diff), (5, 5), 1.0)
     level = _median(diff)
@@ -120,8 +148,11 @@ def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray
     largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     if stats[largest, cv2.CC_STAT_AREA] < MIN_AREA_PX:
         return None
-    mask = (labels == largest).astype(np.uint8)
+    x, y, w, h = (int(stats[largest, k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH,
+                                                    cv2.CC_STAT_HEIGHT))
+    x0, y0 = max(0, x - PAD), max(0, y - PAD)
+    mask = (labels[y0:y + h + PAD, x0:x + w + PAD] == largest).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)   # fills holes
-    return filled
+    return Blob(x0, y0, filled)
