@@ -272,3 +272,18 @@ def test_gauss_markov_speed_is_seeded_and_has_the_stationary_spread():
 def test_invalid_fish_parameters_are_refused_by_name(kwargs, name):
     with pytest.raises(ValueError, match=name):
         Fish(**kwargs)
+
+
+@pytest.mark.parametrize("frequency", [1.0, 0.5, 2.2250738585e-313, 0.0])
+def test_heading_is_the_mean_yaw_over_one_beat_capped_at_the_longest_window(frequency):
+    """A yaw ramp r t averaged over the last window W has the mean r (t - W/2 + dt/2); W is
+    1/f, or MAX_HEADING_WINDOW for a tail at rest or beating slower (a denormal f once
+    made the window infinite)."""
+    from robofish.controller import MAX_HEADING_WINDOW, Controller, ControllerSettings
+    law = Controller(3, ControllerSettings(), body_model(Fish(), Water()))
+    dt, rate = 0.02, 0.01
+    for k in range(1501):                            # 30 s of a slow, steady turn
+        heading = law._heading(rate * k * dt, frequency, dt)
+    window = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
+    samples = round(window / dt)
+    assert heading == pytest.approx(rate * dt * (1500 - (samples - 1) / 2), rel=1e-9)

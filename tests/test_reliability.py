@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from orchestrator.errors import UserError
@@ -151,6 +151,12 @@ fish_dimensions = st.fixed_dictionaries({
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(fish_dimensions)
+@example(values={"*.nose_length": 0.0739, "*.body_length": 0.1911, "*.body_radius": 0.0461,
+                 "*.link_1_length": 0.0423, "*.link_2_length": 0.0579, "*.link_3_length": 0.03125,
+                 "*.link_4_length": 0.03125, "*.fin_span": 0.0433, "*.fin_chord": 0.02,
+                 "controller.frequency": 2.2250738585e-313,        # a denormal frequency: found by hypothesis
+                 "controller.undulation_angle": 0.0, "current.current_speed": 0.0,
+                 "current.current_direction": 0.0})
 def test_fish_drawn_from_the_documented_ranges_swim_60_s_with_finite_states(fmu_dir, values):
     scenario = load_scenario(REPO / "scenarios" / "forward.csv")
     scenario.series = []                          # the drawn frequency and angle, not the file's

@@ -36,6 +36,7 @@ from .kinematics import euler_rate_matrix, rotation_matrix, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
 
+MAX_HEADING_WINDOW = 10.0     # s: the longest yaw average (a 0.1 Hz tail beat)
 MODES = {0: "open loop", 1: "turn", 2: "zig-zag", 3: "heading hold", 4: "track"}
 
 
@@ -97,10 +98,12 @@ class Controller:
         self.started = False
 
     def _heading(self, psi: float, frequency: float, dt: float) -> float:
-        """Unwrapped yaw averaged over the last tail-beat period 1/frequency [rad]."""
+        """Unwrapped yaw averaged over the last tail-beat period 1/frequency, at most
+        MAX_HEADING_WINDOW (a tail at rest or beating slower has no period to average) [rad]."""
         self.yaw = psi if self.yaw is None else self.yaw + wrap_angle(psi - self.yaw)
         self.yaw_samples.append(self.yaw)
-        window = max(1, round(1.0 / (frequency * dt))) if frequency > 0.0 else 1
+        period = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
+        window = max(1, round(period / dt))
         while len(self.yaw_samples) > window:
             self.yaw_samples.popleft()
         return sum(self.yaw_samples) / len(self.yaw_samples)
