@@ -27,7 +27,6 @@ import pandas as pd
 
 from .errors import UserError
 
-HOSTS = ("fmpy.ssp", "ecospy", "libcosimpy")
 NANOSECONDS = 1_000_000_000
 
 

@@ -24,13 +24,12 @@ class Job:
     def state(self) -> dict:
         """status ('running', 'ok', 'failed', 'interrupted', 'cancelled'), progress [0-1],
         the error if any, the metrics and the files when done."""
-        running = self.process.poll() is None
-        summary = _read(self.folder / "summary.json")
-        if running:
+        if self.process.poll() is None:
             progress = (_read(self.folder / "progress.json") or {}).get("fraction", 0.0)
             return {"id": self.id, "status": "running", "progress": progress}
         if self.cancelled:
             return {"id": self.id, "status": "cancelled", "progress": 0.0}
+        summary = _read(self.folder / "summary.json")
         if summary is None:
             tail = self.log.read_text()[-400:] if self.log and self.log.exists() else ""
             return {"id": self.id, "status": "failed", "error": f"the run ended without a summary: {tail}"}

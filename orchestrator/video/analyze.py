@@ -155,19 +155,19 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         report["swimming_speed_body_lengths_s"] = speed / length_px
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, measures, valid, footage.fps, scale)
+    by_frame = dict(zip(valid, measures))
+    _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, by_frame, footage.fps, scale)
     from .figures import contact_sheet, overlay, signal_figures
     signal_figures(out_dir, times, tip, angle, cycles, report)
-    contact_sheet(out_dir / "contact_sheet.png", footage, roi, result.masks, lines, valid, settings)
+    contact_sheet(out_dir / "contact_sheet.png", footage, roi, result.masks, lines, by_frame)
     if overlay_video:
-        overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, valid, settings)
+        overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
     (out_dir / "kinematics.json").write_text(json.dumps(report, indent=2))
     return report
 
 
-def _write_midline_csv(path: Path, lines, centroids, measures, valid, fps: float, scale: float | None) -> None:
+def _write_midline_csv(path: Path, lines, centroids, by_frame: dict, fps: float, scale: float | None) -> None:
     rows = []
-    by_frame = dict(zip(valid, measures))
     for i, line in enumerate(lines):
         row = {"frame": i, "time [s]": i / fps, "fish_found": int(line is not None)}
         if line is not None:

@@ -9,7 +9,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .kinematics import measure
 
 GREEN, RED, BLUE, YELLOW, MAGENTA = (60, 200, 60), (40, 40, 230), (230, 120, 30), (30, 220, 230), (220, 60, 220)
 
@@ -50,9 +49,9 @@ def signal_figures(out_dir: Path, times, tip, angle, cycles, report: dict) -> No
     plt.close(fig)
 
 
-def annotate(frame: np.ndarray, mask, line, settings) -> np.ndarray:
+def annotate(frame: np.ndarray, mask, line, m) -> np.ndarray:
     """A colour copy of `frame` with the outline (green), midline (red), head (blue),
-    body axis (yellow), tail joint and tip (magenta)."""
+    body axis (yellow), tail joint and tip (magenta); `m` is the frame's FrameMeasure."""
     image = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
     if line is None:
         cv2.putText(image, "no fish", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.6, RED, 1)
@@ -60,13 +59,10 @@ def annotate(frame: np.ndarray, mask, line, settings) -> np.ndarray:
     cv2.drawContours(image, mask.contours(), -1, GREEN, 1)
     pts = np.round(line.points).astype(np.int32)
     cv2.polylines(image, [pts], False, RED, 1)
-    m = measure(mask, line, settings.head_fraction, settings.pivot_fraction)
     head = line.points[0]
     axis = np.array([math.cos(m.axis_angle), -math.sin(m.axis_angle)])
     cv2.line(image, tuple(np.round(head).astype(int)), tuple(np.round(head - axis * line.length).astype(int)), YELLOW, 1)
-    s = np.linspace(0, 1, len(line.points))
-    pivot = np.array([np.interp(settings.pivot_fraction, s, line.points[:, k]) for k in (0, 1)])
-    cv2.line(image, tuple(np.round(pivot).astype(int)), tuple(pts[-1]), MAGENTA, 1)
+    cv2.line(image, tuple(np.round(m.pivot).astype(int)), tuple(pts[-1]), MAGENTA, 1)
     cv2.circle(image, tuple(pts[0]), 3, BLUE, -1)
     cv2.circle(image, tuple(pts[-1]), 2, MAGENTA, -1)
     return image
@@ -79,13 +75,15 @@ def _frame_at(footage, roi, indices):
             yield i, frame
 
 
-def contact_sheet(path: Path, footage, roi, masks, lines, valid, settings, tiles: int = 12) -> None:
-    """12 frames spread over the video, each cropped around the fish, annotated."""
+def contact_sheet(path: Path, footage, roi, masks, lines, measures: dict, tiles: int = 12) -> None:
+    """12 frames spread over the video, each cropped around the fish, annotated;
+    `measures` maps the frames with a fish to their FrameMeasure."""
+    valid = sorted(measures)
     picks = [valid[int(k)] for k in np.linspace(0, len(valid) - 1, min(tiles, len(valid)))]
     size = 200
     sheet = np.full((size * 3, size * 4, 3), 255, np.uint8)
     for n, (i, frame) in enumerate(_frame_at(footage, roi, picks)):
-        image = annotate(frame, masks[i], lines[i], settings)
+        image = annotate(frame, masks[i], lines[i], measures[i])
         centre = lines[i].points.mean(axis=0)
         half = int(max(0.75 * lines[i].length, 40))
         x0, y0 = int(centre[0]) - half, int(centre[1]) - half
@@ -98,11 +96,11 @@ def contact_sheet(path: Path, footage, roi, masks, lines, valid, settings, tiles
     cv2.imwrite(str(path), sheet)
 
 
-def overlay(path: Path, footage, roi, masks, lines, valid, settings) -> None:
+def overlay(path: Path, footage, roi, masks, lines, measures: dict) -> None:
     """Every frame annotated, as an mp4."""
     writer = None
     for i, frame in enumerate(footage.frames(roi)):
-        image = annotate(frame, masks[i], lines[i], settings)
+        image = annotate(frame, masks[i], lines[i], measures.get(i))
         if writer is None:
             writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), footage.fps,
                                      (image.shape[1], image.shape[0]))

@@ -44,6 +44,7 @@ class FrameMeasure:
     tip_lateral: float
     tail_angle: float
     lateral: np.ndarray          # every midline point's lateral displacement
+    pivot: np.ndarray            # image point (x, y) the tail angle is measured from
 
 
 def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
@@ -56,7 +57,7 @@ def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: flo
     pivot = np.array([np.interp(pivot_fraction, s, pts[:, k]) for k in (0, 1)])
     rel = pts[-1] - pivot
     tail_angle = math.atan2(float(rel @ normal), float(rel @ -forward))
-    return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral)
+    return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral, pivot)
 
 
 def _mean_sem(values: np.ndarray) -> tuple[float, float | None]:
