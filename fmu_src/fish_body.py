@@ -5,15 +5,13 @@ import dataclasses
 
 import numpy as np
 
-from robofish.body import body_model, initial_state, normalize
-from robofish.integrators import integrate
+from robofish.body import body_model, initial_state
 from robofish.interface import BODY_INPUTS, BODY_OUTPUTS, body_outputs
 from robofish.parameters import Fish, InitialState, Water
 from robofish_fmi import FishFmu
 
-FORCE_INPUTS = [name for name, _, _ in BODY_INPUTS[:12]]
-CURRENT_INPUTS = [name for name, _, _ in BODY_INPUTS[12:]]
-
+INPUTS = tuple(name for name, _, _ in BODY_INPUTS)       # 6 + 6 forces, then the NED current
+CURRENT_INPUTS = INPUTS[12:]
 
 class FishBody(FishFmu):
     """Fossen 6-DOF model of a prolate-ellipsoid fish with added mass, Coriolis, drag,
@@ -34,9 +32,7 @@ class FishBody(FishFmu):
         self.publish(body_outputs(self.state, self.values(CURRENT_INPUTS)))
 
     def advance(self, current_time, step_size):
-        forces = self.values(FORCE_INPUTS)
-        tau = forces[:6] + forces[6:]
-        current = self.values(CURRENT_INPUTS)
-        self.state = integrate(lambda t, x: self.model.derivative(x, tau, current), current_time, self.state,
-                               step_size, self.max_substep, normalize)
+        inputs = self.values(INPUTS)
+        current = inputs[12:]
+        self.state = self.model.advance(self.state, inputs[:6] + inputs[6:12], current, step_size, self.max_substep)
         self.publish(body_outputs(self.state, current))

@@ -7,9 +7,9 @@ from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, ETA, MODE_
 from robofish.parameters import Fish, Water
 from robofish_fmi import FishFmu
 
-MEASURED_ETA = [n for n, _, _ in ETA]
-MEASURED_NU = [n for n, _, _ in NU]
-REFERENCE = [f"{n}_ref" for n, _, _ in ETA]
+MEASURED_ETA = tuple(n for n, _, _ in ETA)
+MEASURED_NU = tuple(n for n, _, _ in NU)
+REFERENCE = tuple(f"{n}_ref" for n, _, _ in ETA)
 
 
 class FishController(FishFmu):

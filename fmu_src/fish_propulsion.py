@@ -8,7 +8,7 @@ from robofish.parameters import Fish, Gait, Servo, Thrust, Water
 from robofish.propulsor import advance_with_mean_force, propulsor
 from robofish_fmi import FishFmu
 
-RELATIVE = [name for name, _, _ in PROPULSION_INPUTS[3:]]
+RELATIVE = tuple(name for name, _, _ in PROPULSION_INPUTS[3:])
 
 
 class FishPropulsion(FishFmu):

@@ -12,8 +12,10 @@ the step returns fmi2Discard.
 """
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any, Iterable
+import operator
+from typing import Any, Callable, Iterable
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -51,10 +53,12 @@ class FishFmu(Fmi2Slave):
         for name, start, description in inputs:
             setattr(self, name, float(start))
             self.register_variable(Real(name, causality=Fmi2Causality.input, description=description))
-        self.output_names = [name for name, _ in outputs]
+        self.output_names = tuple(name for name, _ in outputs)
         for name, description in outputs:
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.output, description=description))
+        self.real_names = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
+        self.real_fetchers: dict[tuple[int, ...], Any] = {}
 
     def parameter(self, name: str, start: float, description: str) -> None:
         """A fixed Real parameter (set before initialisation)."""
@@ -72,14 +76,36 @@ class FishFmu(Fmi2Slave):
         """The parameter record of type `cls` built from the current parameter values."""
         return unflatten(cls, {name: getattr(self, name) for name, _, _ in flatten(cls())})
 
-    def values(self, names: Iterable[str]) -> np.ndarray:
-        """The current values of the variables `names`."""
-        return np.array([getattr(self, n) for n in names], dtype=float)
+    def values(self, names: tuple[str, ...]) -> np.ndarray:
+        """The current values of the variables `names` (a tuple) as an array."""
+        return np.array(_fetcher(names)(self), dtype=float)
 
-    def publish(self, values: Iterable[float]) -> None:
-        """Set every output, in the order of `declare`."""
-        for name, value in zip(self.output_names, values):
-            setattr(self, name, value)
+    def publish(self, values: list[float]) -> None:
+        """Set every output, in the order of `declare`; ValueError naming the first output
+        that is not finite (the outputs are set all the same, for the host to see)."""
+        self.__dict__.update(zip(self.output_names, values))
+        if not all(map(math.isfinite, values)):
+            name = next(n for n, v in zip(self.output_names, values) if not math.isfinite(v))
+            raise ValueError(f"output {name} is not finite")
+
+    # --- fast variable access (pythonfmu's loops cost about 1 us a variable) --------------
+    def get_real(self, vrs: list[int]) -> list[float]:
+        key = tuple(vrs)
+        fetch = self.real_fetchers.get(key)
+        if fetch is None:
+            fetch = self.real_fetchers[key] = _fetcher(tuple(self._real_name(vr) for vr in key))
+        return list(fetch(self))
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        attributes, names = self.__dict__, self.real_names
+        for vr, value in zip(vrs, values):
+            attributes[names[vr] if vr in names else self._real_name(vr)] = value
+
+    def _real_name(self, vr: int) -> str:
+        """Attribute name of the Real variable with value reference `vr`; TypeError else."""
+        if vr not in self.real_names:
+            raise TypeError(f"Variable with valueReference={vr} is not of type Real!")
+        return self.real_names[vr]
 
     def check_positive(self, name: str) -> None:
         """ValueError unless parameter `name` is a positive number of seconds."""
@@ -92,30 +118,22 @@ class FishFmu(Fmi2Slave):
         try:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 self.setup()
-            self.check_outputs("at initialisation")
         except (ValueError, ArithmeticError) as error:
-            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
+            self.log(f"{self.instance_name}: {error} at initialisation (check the parameters and start values)",
+                     Fmi2Status.error)
             raise
 
-    def check_outputs(self, when: str) -> None:
-        """ValueError naming the first output that is not finite."""
-        for name in self.output_names:
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"output {name} is not finite {when} (check the parameters and start values)")
-
     def do_step(self, current_time: float, step_size: float) -> bool:
-        t_end = current_time + step_size
+        # No np.errstate here (2.5 us a step): the compiled kernels do not touch numpy's
+        # error state, and a step that overflows ends in the output check of `publish`.
         try:
-            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-                self.advance(current_time, step_size)
-        except (ArithmeticError, ValueError) as error:
-            self.log(f"{self.instance_name}: step to t = {t_end:g} s failed: {error} (state not finite)"
-                     if isinstance(error, ArithmeticError) else f"{self.instance_name}: {error}", Fmi2Status.error)
+            self.advance(current_time, step_size)
+        except ArithmeticError as error:
+            self.log(f"{self.instance_name}: step to t = {current_time + step_size:g} s failed: {error} "
+                     "(state not finite)", Fmi2Status.error)
             return False
-        try:
-            self.check_outputs(f"at t = {t_end:g} s")
         except ValueError as error:
-            self.log(f"{self.instance_name}: {error}", Fmi2Status.error)
+            self.log(f"{self.instance_name}: {error} at t = {current_time + step_size:g} s", Fmi2Status.error)
             return False
         return True
 
@@ -125,3 +143,11 @@ class FishFmu(Fmi2Slave):
     def advance(self, current_time: float, step_size: float) -> None:
         """Advance the model over one communication step (override)."""
         raise NotImplementedError
+
+
+@functools.lru_cache(maxsize=None)
+def _fetcher(names: tuple[str, ...]) -> Callable[[Any], tuple]:
+    """A function of an object that fetches the attributes `names` as a tuple, in one call."""
+    if len(names) == 1:
+        return lambda obj: (getattr(obj, names[0]),)
+    return operator.attrgetter(*names)

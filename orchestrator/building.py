@@ -124,9 +124,9 @@ def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> list[Bu
                                             project_files=[FMU_SRC / p for p in PROJECT_FILES])
                 _rewrite(Path(made), digest)
                 shutil.move(str(made), target)
-        problems = validation_problems(target)
-        if problems:
-            raise RuntimeError(f"{target}: FMI validation failed: {'; '.join(problems)}")
+            problems = validation_problems(target)      # about 0.7 s an FMU: only for a new build
+            if problems:
+                raise RuntimeError(f"{target}: FMI validation failed: {'; '.join(problems)}")
         variables = len(read_model_description(str(target)).modelVariables)
         built.append(BuiltFmu(name, target, variables, target.stat().st_size, rebuilt))
     from .ssp import write_ssp

@@ -46,6 +46,7 @@ from .system import System
 from .units import convert
 
 STEP_TOLERANCE = 1e-9
+FMI_WARNING = 1          # fmi2Status: 0 ok, 1 warning, 2 discard, 3 error, 4 fatal
 
 
 @dataclass
@@ -252,6 +253,21 @@ class _Buffers:
         self.out_view = np.ctypeslib.as_array(self.out_val)[:self.n_out]
 
 
+class _StepPlan:
+    """What the stepping loop needs of one FMU, bound once: its buffers, the sources of
+    its connected inputs, and the raw fmi2SetReal / fmi2DoStep / fmi2GetReal ctypes
+    functions (fmpy's wrappers cost about 2 us a call; the status is checked here)."""
+
+    def __init__(self, inst: _Instance, buffers: _Buffers) -> None:
+        self.inst, self.buffers = inst, buffers
+        self.sources = np.array(inst.in_sources, dtype=np.intp)
+        self.n_conn = len(inst.in_sources)
+        self.component = inst.slave.component
+        self.set_real = inst.slave.dll.fmi2SetReal
+        self.do_step = inst.slave.dll.fmi2DoStep
+        self.get_real = inst.slave.dll.fmi2GetReal
+
+
 def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
              progress: Callable[[int, int], None] | None = None) -> RunResult:
     """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring."""
@@ -345,33 +361,32 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             np.copyto(published, signal)
         rows = 1
         sim_start = time.perf_counter()
-        plan = [(inst, buffers[inst.name], np.array(inst.in_sources, dtype=np.intp), len(inst.in_sources))
-                for inst in instance_list]
+        plan = [_StepPlan(inst, buffers[inst.name]) for inst in instance_list]
         jacobi = coupling == "jacobi"
         for k in range(n_ticks):
             if stop.requested:
                 raise KeyboardInterrupt
             t = k * base
             source = published if jacobi else signal
-            for inst, b, sources, n_conn in plan:
+            for step in plan:
+                inst, b = step.inst, step.buffers
                 if k % inst.ratio:
                     continue
-                j = k // inst.ratio
                 started = perf_counter()
-                if n_conn:
-                    np.take(source, sources, out=b.in_view[:n_conn])
-                for m, sched in enumerate(inst.schedules):
-                    b.in_view[n_conn + m] = sched[j]
-                slave = inst.slave
-                if b.n_in:
-                    slave.fmi2SetReal(slave.component, b.in_vr, b.n_in, b.in_val)
+                if step.n_conn:
+                    np.take(source, step.sources, out=b.in_view[:step.n_conn])
+                if inst.schedules:
+                    j = k // inst.ratio
+                    for m, sched in enumerate(inst.schedules):
+                        b.in_view[step.n_conn + m] = sched[j]
+                if b.n_in and step.set_real(step.component, b.in_vr, b.n_in, b.in_val) > FMI_WARNING:
+                    raise RunError(_failure(inst, t, "fmi2SetReal"))
                 h = min(inst.ratio, n_ticks - k) * base
-                try:
-                    slave.fmi2DoStep(slave.component, t, h, 1)     # fmpy raises on error, discard, fatal
-                except Exception as failure:
-                    raise RunError(_failure(inst, t, failure)) from None
+                if step.do_step(step.component, t, h, 1) > FMI_WARNING:
+                    raise RunError(_failure(inst, t, "fmi2DoStep"))
                 do_steps += 1
-                slave.fmi2GetReal(slave.component, b.out_vr, b.n_out, b.out_val)
+                if step.get_real(step.component, b.out_vr, b.n_out, b.out_val) > FMI_WARNING:
+                    raise RunError(_failure(inst, t, "fmi2GetReal"))
                 signal[inst.out_slice] = b.out_view
                 inst.busy += perf_counter() - started
             if jacobi:
@@ -445,9 +460,9 @@ def _one_line(messages: list[str]) -> str:
     return " ".join("; ".join(messages[-3:]).split())
 
 
-def _failure(inst: _Instance, t: float, failure: Exception) -> str:
+def _failure(inst: _Instance, t: float, call: str) -> str:
     detail = _one_line(inst.messages) or "no message"
-    return f"{inst.name}: doStep from t = {t:g} s failed ({failure}): {detail}"
+    return f"{inst.name}: {call} from t = {t:g} s failed: {detail}"
 
 
 def _messages(instances: list[_Instance]) -> str:

@@ -23,7 +23,7 @@ from robofish.propulsor import propulsor
 from robofish.restoring import restoring_force
 from robofish.rigid_body import (ellipsoid_inertia, ellipsoid_volume, rigid_body_coriolis,
                                  rigid_body_coriolis_matrix)
-from robofish.servo import servo_acceleration
+from robofish.servo import servo_acceleration, servo_constants
 from robofish.tail import tail_points, tip_kinematics
 
 FISH, WATER = Fish(), Water()
@@ -236,7 +236,7 @@ def test_servo_respects_rate_and_angle_limits():
     theta, rate = np.zeros(1), np.zeros(1)
     dt, peak = 1e-4, 0.0
     for _ in range(5000):
-        acc = np.array(servo_acceleration(theta, rate, np.array([math.radians(80)]), servo))
+        acc = servo_acceleration(theta, rate, np.array([math.radians(80)]), *servo_constants(servo))
         rate = np.clip(rate + dt * acc, -servo.servo_max_rate, servo.servo_max_rate)
         theta = theta + dt * rate
         peak = max(peak, abs(rate[0]))

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from .jit import kernel
 from .kinematics import cross
 
 
@@ -54,7 +55,8 @@ def added_mass_coriolis_matrix(ma: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
     ], dtype=float)
 
 
-def added_mass_coriolis(ma, nu_r) -> list[float]:
+@kernel
+def added_mass_coriolis(ma, nu_r) -> tuple[float, ...]:
     """C_A(nu_r) nu_r = [w x (A11 v), v x (A11 v) + w x (A22 w)] [N, N m] (Fossen eq. 6.43 times nu_r)."""
     u, v, w, p, q, r = nu_r
     a1, a2, a3, a4, a5, a6 = ma
@@ -62,4 +64,4 @@ def added_mass_coriolis(ma, nu_r) -> list[float]:
     f = cross((p, q, r), lin)
     m1 = cross((u, v, w), lin)
     m2 = cross((p, q, r), (a4 * p, a5 * q, a6 * r))
-    return [*f, m1[0] + m2[0], m1[1] + m2[1], m1[2] + m2[2]]
+    return f[0], f[1], f[2], m1[0] + m2[0], m1[1] + m2[1], m1[2] + m2[2]

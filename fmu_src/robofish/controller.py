@@ -32,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body import BodyModel
-from .kinematics import euler_rate_matrix, rotation_matrix, wrap_angle
+from .jit import kernel
+from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
 
@@ -74,6 +75,26 @@ class ControlOutput:
     heading: float              # tail-beat-averaged unwrapped yaw [rad]
 
 
+class RunningSum:
+    """A sum kept up to date as terms come and go, compensated (Neumaier 1974) so that
+    adding and removing thousands of yaw samples loses no more than a few ulps."""
+
+    def __init__(self) -> None:
+        self.total = 0.0
+        self.compensation = 0.0
+
+    def add(self, x: float) -> None:
+        t = self.total + x
+        if abs(self.total) >= abs(x):
+            self.compensation += (self.total - t) + x
+        else:
+            self.compensation += (x - t) + self.total
+        self.total = t
+
+    def value(self) -> float:
+        return self.total + self.compensation
+
+
 class Controller:
     """Sampled controller; `update` is called once per controller step."""
 
@@ -89,6 +110,7 @@ class Controller:
         self.kd = 3.0 * model.m_total * w
         self.ki = model.m_total * w ** 3
         self.yaw_samples: deque[float] = deque()
+        self.yaw_total = RunningSum()        # of yaw_samples
         self.previous_heading: float | None = None
         self.integral = np.zeros(6)
         self.heading_integral = 0.0
@@ -102,11 +124,12 @@ class Controller:
         MAX_HEADING_WINDOW (a tail at rest or beating slower has no period to average) [rad]."""
         self.yaw = psi if self.yaw is None else self.yaw + wrap_angle(psi - self.yaw)
         self.yaw_samples.append(self.yaw)
+        self.yaw_total.add(self.yaw)
         period = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
         window = max(1, round(period / dt))
         while len(self.yaw_samples) > window:
-            self.yaw_samples.popleft()
-        return sum(self.yaw_samples) / len(self.yaw_samples)
+            self.yaw_total.add(-self.yaw_samples.popleft())
+        return self.yaw_total.value() / len(self.yaw_samples)
 
     def update(self, t: float, dt: float, eta: np.ndarray, nu: np.ndarray, frequency: float,
                undulation_angle: float, bias: float, eta_ref: np.ndarray) -> ControlOutput:
@@ -143,13 +166,30 @@ class Controller:
 
     def _track(self, eta: np.ndarray, nu: np.ndarray, error: np.ndarray, dt: float) -> np.ndarray:
         """6-DOF PID with restoring feed-forward (module docstring)."""
-        phi, theta, psi = eta[3:]
-        j_t = np.zeros((6, 6))
-        rot = rotation_matrix(phi, theta, psi)
-        j_t[:3, :3] = rot.T
-        j_t[3:, 3:] = euler_rate_matrix(phi, theta).T
-        limit = self.settings.track_integral_limit
-        self.integral = np.clip(self.integral + self.ki * error * dt, -limit, limit)
-        g_hat = np.array(restoring_force(rot[2], self.model.weight,
-                                         self.model.buoyancy, self.model.fish.cb_height))
-        return g_hat + j_t @ (self.kp * error + self.integral) - self.kd * nu
+        check_euler_attitude(float(eta[4]))
+        model = self.model
+        tau, self.integral = track_force(eta, nu, error, self.integral, dt, self.kp, self.ki, self.kd,
+                                         self.settings.track_integral_limit, model.weight, model.buoyancy,
+                                         model.fish.cb_height)
+        return tau
+
+
+@kernel
+def track_force(eta, nu, error, integral, dt: float, kp, ki, kd, limit: float, weight: float, buoyancy: float,
+                cb_height: float) -> tuple[np.ndarray, np.ndarray]:
+    """tau = g_hat(eta) + J^T(eta) [Kp e + Ki int e] - Kd nu [N, N m] (Fossen 2011 eq. 12.150)
+    and the integral Ki int e advanced by dt [s], each entry limited to +-limit."""
+    new_integral = np.empty(6)
+    for i in range(6):
+        new_integral[i] = min(limit, max(-limit, integral[i] + ki[i] * error[i] * dt))
+    pid = kp * error + new_integral
+    rot = euler_rotation_entries(eta[3], eta[4], eta[5])
+    rate = euler_rate_entries(eta[3], eta[4])
+    tau = np.empty(6)
+    tau[0], tau[1], tau[2] = to_body(rot, pid[:3])                   # R^T
+    for i in range(3):                                                # T^T
+        tau[3 + i] = rate[i] * pid[3] + rate[3 + i] * pid[4] + rate[6 + i] * pid[5]
+    g_hat = restoring_force((rot[6], rot[7], rot[8]), weight, buoyancy, cb_height)
+    for i in range(6):
+        tau[i] += g_hat[i] - kd[i] * nu[i]
+    return tau, new_integral

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .jit import kernel, vector
 from .parameters import Fish, Water
 
 STRIPS = 16  # Gauss-Legendre nodes along the hull; exact for polynomials of degree 31
@@ -28,6 +29,26 @@ STRIPS = 16  # Gauss-Legendre nodes along the hull; exact for polynomials of deg
 def hoerner_form_factor(a: float, b: float) -> float:
     """Hoerner's streamlined-body bracket 3 (a/b) + 4.5 (b/a)^0.5 + 21 (b/a)^2 [-]."""
     return 3.0 * a / b + 4.5 * math.sqrt(b / a) + 21.0 * (b / a) ** 2
+
+
+@kernel
+def drag_force(nu_r, rho: float, axial: float, roll: float, sway_x, sway_cda, heave_x, heave_cda
+               ) -> tuple[float, ...]:
+    """Damping force D(nu_r) nu_r moved to the right-hand side: -D nu_r [N, N m], for the
+    coefficients of `DragModel` (stations as arrays or tuples [m], C_D A [m2])."""
+    u, v, w, p, q, r = nu_r
+    y = n = z = m = 0.0
+    for i in range(len(sway_x)):
+        local = v + sway_x[i] * r
+        dy = -0.5 * rho * sway_cda[i] * local * abs(local)
+        y += dy
+        n += sway_x[i] * dy
+    for i in range(len(heave_x)):
+        local = w - heave_x[i] * q
+        dz = -0.5 * rho * heave_cda[i] * local * abs(local)
+        z += dz
+        m -= heave_x[i] * dz
+    return -axial * math.sqrt(abs(u)) * u, y, z, -roll * p * abs(p), m, n
 
 
 @dataclass(frozen=True)
@@ -40,31 +61,16 @@ class DragModel:
     heave_x: np.ndarray
     heave_cda: np.ndarray
     roll: float                 # K = -roll p|p| [N m s2]
-    stations: tuple = ()        # ((x, cda) of sway, (x, cda) of heave) as floats
 
-    def __post_init__(self) -> None:
-        pairs = lambda xs, cs: tuple((float(x), float(c)) for x, c in zip(xs, cs))  # noqa: E731
-        object.__setattr__(self, "stations", (pairs(self.sway_x, self.sway_cda), pairs(self.heave_x, self.heave_cda)))
+    @property
+    def coefficients(self) -> tuple:
+        """The arguments of `drag_force` after nu_r, stations as kernel vectors."""
+        return (self.rho, self.axial, self.roll, vector(self.sway_x), vector(self.sway_cda),
+                vector(self.heave_x), vector(self.heave_cda))
 
-    def force(self, nu_r) -> list[float]:
-        """Damping force D(nu_r) nu_r moved to the right-hand side: -D nu_r [N, N m].
-
-        Plain float loops over the stations (faster than numpy on 18 entries)."""
-        u, v, w, p, q, r = (float(c) for c in nu_r)
-        half_rho = 0.5 * self.rho
-        sway, heave = self.stations
-        y = n = z = m = 0.0
-        for x, cda in sway:
-            local = v + x * r
-            dy = -half_rho * cda * local * abs(local)
-            y += dy
-            n += x * dy
-        for x, cda in heave:
-            local = w - x * q
-            dz = -half_rho * cda * local * abs(local)
-            z += dz
-            m -= x * dz
-        return [-self.axial * math.sqrt(abs(u)) * u, y, z, -self.roll * p * abs(p), m, n]
+    def force(self, nu_r) -> tuple[float, ...]:
+        """-D(nu_r) nu_r [N, N m] (`drag_force`)."""
+        return drag_force(nu_r, *self.coefficients)
 
 
 def drag_model(fish: Fish, water: Water) -> DragModel:

@@ -1,7 +1,11 @@
-"""Fixed-step integration used inside the FMUs (the physics modules never integrate).
+"""Fixed-step integration: classical fourth-order Runge-Kutta (Hairer, Norsett & Wanner,
+Solving ODEs I, II.1), a communication step split into equal sub-steps no longer than
+`max_substep`.
 
-Classical fourth-order Runge-Kutta (Hairer, Norsett & Wanner, Solving ODEs I, II.1),
-with a communication step split into equal sub-steps no longer than `max_substep`.
+`rk4_step` and `integrate` take any derivative function (tests, studies); the FMUs'
+compiled steps (body.body_advance, propulsor.propulsion_advance) call their own
+derivative with the in-place stages `rk4_stage` and `rk4_update`, which do the same
+arithmetic in the same order without allocating.
 """
 from __future__ import annotations
 
@@ -9,6 +13,8 @@ import math
 from typing import Callable
 
 import numpy as np
+
+from .jit import kernel
 
 Derivative = Callable[[float, np.ndarray], np.ndarray]
 
@@ -37,3 +43,18 @@ def integrate(f: Derivative, t: float, x: np.ndarray, h: float, max_substep: flo
         if after_step is not None:
             x = after_step(x)
     return x
+
+
+@kernel
+def rk4_stage(out: np.ndarray, x: np.ndarray, k: np.ndarray, h: float) -> None:
+    """out = x + h k (the argument of the next RK4 stage), in place."""
+    for i in range(len(x)):
+        out[i] = x[i] + h * k[i]
+
+
+@kernel
+def rk4_update(x: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray, k4: np.ndarray, h: float) -> None:
+    """x += h/6 (k1 + 2 k2 + 2 k3 + k4), in place."""
+    factor = h / 6.0
+    for i in range(len(x)):
+        x[i] += factor * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])

@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 
-from .body import eta_of, relative_velocity
+from .body import body_output_values
 from .controller import ControllerSettings, ControlOutput
 from .current import current_velocity
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
-from .propulsor import Propulsor
+from .propulsor import Propulsor, propulsion_output_values
 
 # SNAME names (paper Table I): (name, description, unit)
 FORCES = [("X", "surge force", "N"), ("Y", "sway force", "N"), ("Z", "heave force", "N"),
@@ -84,19 +84,16 @@ CURRENT_OUTPUTS = [("current_north", "current velocity, north [m/s]"),
 
 def body_outputs(x: np.ndarray, current_ned: np.ndarray) -> list[float]:
     """BODY_OUTPUTS of body state x in a current [SI]."""
-    nu = x[7:]
-    return [*map(float, eta_of(x)), *map(float, nu), *map(float, relative_velocity(x, current_ned)),
-            math.sqrt(float(nu[0] ** 2 + nu[1] ** 2 + nu[2] ** 2))]
+    return body_output_values(x, current_ned).tolist()
 
 
 def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, mean_force: np.ndarray | None = None
                        ) -> list[float]:
     """PROPULSION_OUTPUTS of propulsion state z for the body velocity relative to the water;
     `mean_force` is the force averaged over the last step (the instantaneous one if None)."""
-    tail = model.tail_state(z, nu_r)
-    mean = tail.force if mean_force is None else mean_force
-    return [*map(float, tail.force), *map(float, z[1:1 + model.joints]), *tail.tip, *tail.tip_velocity,
-            tail.fin_angle, float(z[0] % (2.0 * math.pi)), *map(float, mean)]
+    if mean_force is None:
+        mean_force = model.tail_state(z, nu_r).force
+    return propulsion_output_values(z, nu_r, mean_force, *model.tail).tolist()
 
 
 def controller_outputs(out: ControlOutput) -> list[float]:

@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import math
 
+from .jit import kernel
+
 
 def virtual_mass(water_density: float, span: float, beta: float) -> float:
     """m_v = pi/4 rho s^2 beta, virtual mass per unit length at the trailing edge [kg/m]."""
     return 0.25 * math.pi * water_density * span * span * beta
 
 
+@kernel
 def reactive_force(m_v: float, tangent: tuple[float, float], velocity: tuple[float, float]) -> tuple[float, float]:
     """(F_x, F_y) [N] on the fish, for the fin tangent toward the head and the trailing
     edge's velocity relative to the water [m/s], both in body coordinates."""

@@ -16,11 +16,105 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .integrators import rk4_step, substeps
+from .integrators import rk4_stage, rk4_update, substeps
+from .jit import kernel, vector
 from .lighthill import reactive_force, virtual_mass
 from .parameters import Fish, Gait, Servo, Thrust, Water
-from .servo import clip_rate, servo_acceleration
-from .tail import GaitShape, gait_shape, tip_kinematics
+from .servo import clip_rate, clip_rate_into, joint_acceleration, servo_constants
+from .tail import GaitShape, gait_shape, joint_command, tip_kinematics
+
+
+@kernel
+def propulsion_derivative_into(out, z, frequency: float, scale: float, bias: float, amplitudes, phases,
+                               natural_frequency: float, damping_ratio: float, max_angle: float,
+                               max_rate: float) -> None:
+    """z_dot into `out` for the tail-beat frequency [Hz], amplitude scale
+    (tail.GaitShape.scale_for) and bias [rad]; the gait's joint amplitudes and phases,
+    and the servo's constants (servo.servo_constants)."""
+    n = len(amplitudes)
+    out[0] = 2.0 * math.pi * frequency
+    for j in range(n):
+        command = joint_command(j, z[0], scale, bias, amplitudes, phases)
+        out[1 + j] = z[1 + n + j]
+        out[1 + n + j] = joint_acceleration(z[1 + j], z[1 + n + j], command, natural_frequency, damping_ratio,
+                                            max_angle, max_rate)
+
+
+@kernel
+def propulsion_derivative(z, frequency: float, scale: float, bias: float, *drive) -> np.ndarray:
+    """z_dot (`propulsion_derivative_into`)."""
+    out = np.empty(len(z))
+    propulsion_derivative_into(out, z, frequency, scale, bias, *drive)
+    return out
+
+
+@kernel
+def tail_force(z, nu_r, links, fin_chord: float, x0: float, m_v: float) -> tuple[float, ...]:
+    """(X, Y, N, tip x, tip y, tip vx, tip vy, fin angle) [N, N m, m, m/s, rad] of the tail
+    in state z for the body velocity nu_r relative to the water; link lengths [m], fin
+    chord [m], x of joint 0 [m], virtual mass m_v [kg/m]."""
+    n = len(links)
+    x, y, vx, vy, fin_angle = tip_kinematics(z[1:1 + n], z[1 + n:], links, fin_chord, x0)
+    u, v, r = nu_r[0], nu_r[1], nu_r[5]
+    fx, fy = reactive_force(m_v, (math.cos(fin_angle), math.sin(fin_angle)), (u - r * y + vx, v + r * x + vy))
+    return fx, fy, x * fy - y * fx, x, y, vx, vy, fin_angle
+
+
+@kernel
+def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: float, bias: float, nu_r, nu_r_rate,
+                       amplitudes, phases, natural_frequency, damping_ratio, max_angle, max_rate,
+                       links, fin_chord, x0, m_v) -> tuple[np.ndarray, np.ndarray]:
+    """State after a step h [s] by `substeps` RK4 steps (joint rates clipped after each),
+    and the force averaged over the step by the trapezoidal rule on the sub-step ends
+    [N, N m], the body velocity nu_r extrapolated with nu_r_rate [per s]. The constants
+    are `Propulsor.params` then `Propulsor.tail`, spelt out (numba types *args slowly)."""
+    drive = (amplitudes, phases, natural_frequency, damping_ratio, max_angle, max_rate)
+    tail = (links, fin_chord, x0, m_v)
+    n = len(links)
+    dt = h / substeps
+    z = z.copy()
+    k1, k2, k3, k4, stage = np.empty(len(z)), np.empty(len(z)), np.empty(len(z)), np.empty(len(z)), np.empty(len(z))
+    nu = np.empty(6)
+    fx, fy, fn, _, _, _, _, _ = tail_force(z, nu_r, *tail)
+    total_x, total_y, total_n = 0.5 * fx, 0.5 * fy, 0.5 * fn
+    for k in range(substeps):
+        propulsion_derivative_into(k1, z, frequency, scale, bias, *drive)
+        # A tail at rest under constant commands sits at a fixed point of this autonomous
+        # ODE: the RK4 stages would return z unchanged, bit for bit.
+        if frequency != 0.0 or np.any(k1 != 0.0):
+            rk4_stage(stage, z, k1, 0.5 * dt)
+            propulsion_derivative_into(k2, stage, frequency, scale, bias, *drive)
+            rk4_stage(stage, z, k2, 0.5 * dt)
+            propulsion_derivative_into(k3, stage, frequency, scale, bias, *drive)
+            rk4_stage(stage, z, k3, dt)
+            propulsion_derivative_into(k4, stage, frequency, scale, bias, *drive)
+            rk4_update(z, k1, k2, k3, k4, dt)
+            clip_rate_into(z[1 + n:], max_rate)
+        for i in range(6):
+            nu[i] = nu_r[i] + nu_r_rate[i] * ((k + 1) * dt)
+        fx, fy, fn, _, _, _, _, _ = tail_force(z, nu, *tail)
+        weight = 1.0 if k < substeps - 1 else 0.5
+        total_x, total_y, total_n = total_x + weight * fx, total_y + weight * fy, total_n + weight * fn
+    mean = np.zeros(6)
+    mean[0], mean[1], mean[5] = total_x / substeps, total_y / substeps, total_n / substeps
+    return z, mean
+
+
+@kernel
+def propulsion_output_values(z, nu_r, mean_force, links, fin_chord: float, x0: float, m_v: float) -> np.ndarray:
+    """[X, Y, Z, K, M, N, theta_1..N, tip x, y, vx, vy, fin angle, gait phase in [0, 2 pi),
+    mean force over the step] of state z (interface.PROPULSION_OUTPUTS)."""
+    n = len(links)
+    fx, fy, fn, x, y, vx, vy, fin_angle = tail_force(z, nu_r, links, fin_chord, x0, m_v)
+    out = np.zeros(18 + n)
+    out[0], out[1], out[5] = fx, fy, fn
+    for j in range(n):
+        out[6 + j] = z[1 + j]
+    out[6 + n], out[7 + n], out[8 + n], out[9 + n], out[10 + n] = x, y, vx, vy, fin_angle
+    out[11 + n] = z[0] % (2.0 * math.pi)
+    for i in range(6):
+        out[12 + n + i] = mean_force[i]
+    return out
 
 
 @dataclass(frozen=True)
@@ -39,8 +133,16 @@ class Propulsor:
     servo: Servo
     shape: GaitShape
     links: np.ndarray
-    link_list: tuple[float, ...]
     m_v: float
+    params: tuple = ()      # amplitudes, phases, servo constants: `propulsion_derivative`'s
+    tail: tuple = ()        # links, fin chord, x of joint 0, m_v: `tail_force`'s (flat: numba
+                            # types a tuple argument slowly)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "params", (vector(self.shape.amplitudes), vector(self.shape.phases),
+                                            *(float(c) for c in servo_constants(self.servo))))
+        object.__setattr__(self, "tail", (vector(self.links), float(self.fish.fin_chord),
+                                          float(-self.fish.semi_length), float(self.m_v)))
 
     @property
     def joints(self) -> int:
@@ -53,28 +155,19 @@ class Propulsor:
 
     def derivative(self, z: np.ndarray, frequency: float, undulation_angle: float, bias: float) -> np.ndarray:
         """z_dot for commanded frequency [Hz], undulation angle [rad] and bias [rad]."""
-        n = self.joints
-        values = z.tolist()
-        theta, rate = values[1:1 + n], values[1 + n:]
-        command = self.shape.commands(values[0], undulation_angle, bias)
-        return np.array([2.0 * math.pi * frequency, *rate, *servo_acceleration(theta, rate, command, self.servo)])
+        return propulsion_derivative(z, float(frequency), self.shape.scale_for(undulation_angle), float(bias),
+                                     *self.params)
 
     def project(self, z: np.ndarray) -> np.ndarray:
         """State with the joint rates clipped to the servo rate limit (after a step)."""
         z = z.copy()
-        z[1 + self.joints:] = clip_rate(z[1 + self.joints:], self.servo)
+        z[1 + self.joints:] = clip_rate(z[1 + self.joints:], self.servo.servo_max_rate)
         return z
 
     def tail_state(self, z: np.ndarray, nu_r: np.ndarray) -> TailState:
         """Force and tail motion for state z and body velocity relative to the water."""
-        n = self.joints
-        values = z.tolist()
-        x, y, vx, vy, fin_angle = tip_kinematics(values[1:1 + n], values[1 + n:], self.link_list,
-                                                 self.fish.fin_chord, -self.fish.semi_length)
-        u, v, r = float(nu_r[0]), float(nu_r[1]), float(nu_r[5])
-        fx, fy = reactive_force(self.m_v, (math.cos(fin_angle), math.sin(fin_angle)), (u - r * y + vx, v + r * x + vy))
-        force = np.array([fx, fy, 0.0, 0.0, 0.0, x * fy - y * fx])
-        return TailState(force, (x, y), (vx, vy), fin_angle)
+        fx, fy, fn, x, y, vx, vy, fin_angle = tail_force(z, nu_r, *self.tail)
+        return TailState(np.array([fx, fy, 0.0, 0.0, 0.0, fn]), (x, y), (vx, vy), fin_angle)
 
 
 def advance_with_mean_force(model: Propulsor, z: np.ndarray, h: float, max_substep: float, frequency: float,
@@ -84,21 +177,14 @@ def advance_with_mean_force(model: Propulsor, z: np.ndarray, h: float, max_subst
     the trapezoidal rule on the sub-step ends [N, N m]: the step's impulse divided by h,
     which a body held at constant force over the step then receives exactly. The body
     velocity nu_r is extrapolated over the step with `nu_r_rate` [per s] when given."""
-    n = substeps(h, max_substep)
-    dt = h / n
     rate = np.zeros(6) if nu_r_rate is None else nu_r_rate
-    f = lambda t, s: model.derivative(s, frequency, undulation_angle, bias)  # noqa: E731
-    force = model.tail_state(z, nu_r).force
-    total = 0.5 * force
-    for k in range(n):
-        z = model.project(rk4_step(f, k * dt, z, dt))
-        force = model.tail_state(z, nu_r + rate * ((k + 1) * dt)).force
-        total = total + (force if k < n - 1 else 0.5 * force)
-    return z, total / n
+    return propulsion_advance(z, float(h), substeps(h, max_substep), float(frequency),
+                              model.shape.scale_for(undulation_angle), float(bias), nu_r, rate, *model.params,
+                              *model.tail)
 
 
 def propulsor(fish: Fish, water: Water, servo: Servo, gait: Gait, thrust: Thrust) -> Propulsor:
     """The propulsion model of `fish`."""
     return Propulsor(fish=fish, servo=servo, shape=gait_shape(fish, gait, servo.servo_max_angle),
-                     links=np.asarray(fish.link_lengths, dtype=float), link_list=tuple(fish.link_lengths),
+                     links=np.asarray(fish.link_lengths, dtype=float),
                      m_v=virtual_mass(water.water_density, fish.fin_span, thrust.virtual_mass_coefficient))

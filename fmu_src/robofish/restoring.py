@@ -8,14 +8,16 @@ Expanded with Euler angles it is Fossen's gvect, checked against it in the tests
 """
 from __future__ import annotations
 
+from .jit import kernel
 from .kinematics import cross
 
 
-def restoring_force(down_body, weight: float, buoyancy: float, cb_height: float) -> list[float]:
+@kernel
+def restoring_force(down_body, weight: float, buoyancy: float, cb_height: float) -> tuple[float, ...]:
     """g(eta) [N, N m] for the NED down axis in body coordinates (R^T [0, 0, 1], the last
     row of R), W and B [N] and the CB height above the CG [m]."""
     dx, dy, dz = down_body
     f_b = (-buoyancy * dx, -buoyancy * dy, -buoyancy * dz)
     moment = cross((0.0, 0.0, -cb_height), f_b)
     net = weight - buoyancy
-    return [-net * dx, -net * dy, -net * dz, -moment[0], -moment[1], -moment[2]]
+    return -net * dx, -net * dy, -net * dz, -moment[0], -moment[1], -moment[2]

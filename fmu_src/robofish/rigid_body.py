@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .jit import kernel
 from .kinematics import cross, skew
 
 
@@ -38,9 +39,11 @@ def rigid_body_coriolis_matrix(mass: float, inertia: np.ndarray, nu: np.ndarray)
     return c
 
 
-def rigid_body_coriolis(mass: float, inertia, nu) -> list[float]:
+@kernel
+def rigid_body_coriolis(mass: float, inertia, nu) -> tuple[float, ...]:
     """C_RB(nu) nu = [m w x v, w x (I w)] [N, N m]; same product as the matrix above."""
     u, v, w, p, q, r = nu
     ix, iy, iz = inertia
     lin = cross((p, q, r), (u, v, w))
-    return [mass * lin[0], mass * lin[1], mass * lin[2], *cross((p, q, r), (ix * p, iy * q, iz * r))]
+    ang = cross((p, q, r), (ix * p, iy * q, iz * r))
+    return mass * lin[0], mass * lin[1], mass * lin[2], ang[0], ang[1], ang[2]

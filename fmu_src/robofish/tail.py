@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .jit import kernel, vector
 from .parameters import Fish, Gait
 
 PHASE_SAMPLES = 256  # phases per cycle when the tip's largest excursion is searched
@@ -44,6 +45,7 @@ def tail_points(theta: np.ndarray, links: np.ndarray, fin_chord: float, x0: floa
     return x, y
 
 
+@kernel
 def tip_kinematics(theta, rate, links, fin_chord: float, x0: float) -> tuple[float, float, float, float, float]:
     """(x, y, vx, vy, fin angle) of the trailing edge [m, m/s, rad] relative to the body,
     in plain float arithmetic (the same chain as `tail_points` and `tip_velocity`)."""
@@ -67,8 +69,7 @@ def undulation_angle_of(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class GaitShape:
     """Unit joint amplitudes and phases of the travelling wave, and the table that maps
-    the amplitude scale s to the undulation angle it gives (increasing). Plain floats:
-    the commands are evaluated at every servo derivative."""
+    the amplitude scale s to the undulation angle it gives (increasing)."""
     amplitudes: tuple[float, ...]      # A_j, largest = 1 [rad per unit scale]
     phases: tuple[float, ...]          # phi_j [rad]
     table_scale: tuple[float, ...]     # s [rad]
@@ -85,12 +86,26 @@ class GaitShape:
         w = (undulation_angle - angles[i - 1]) / (angles[i] - angles[i - 1])
         return scales[i - 1] + w * (scales[i] - scales[i - 1])
 
-    def commands(self, phase: float, undulation_angle: float, bias: float) -> list[float]:
+    def commands(self, phase: float, undulation_angle: float, bias: float) -> np.ndarray:
         """Joint commands theta_j [rad] at gait phase `phase` [rad]."""
-        scale = self.scale_for(undulation_angle)
-        cmd = [scale * a * math.sin(phase + p) for a, p in zip(self.amplitudes, self.phases)]
-        cmd[0] -= bias
-        return cmd
+        return joint_commands(phase, self.scale_for(undulation_angle), bias, vector(self.amplitudes),
+                              vector(self.phases))
+
+
+@kernel
+def joint_commands(phase: float, scale: float, bias: float, amplitudes, phases) -> np.ndarray:
+    """`joint_command` of every joint [rad]."""
+    cmd = np.empty(len(amplitudes))
+    for j in range(len(amplitudes)):
+        cmd[j] = joint_command(j, phase, scale, bias, amplitudes, phases)
+    return cmd
+
+
+@kernel
+def joint_command(j: int, phase: float, scale: float, bias: float, amplitudes, phases) -> float:
+    """theta_j = s A_j sin(phase + phi_j), less the bias at the first joint [rad] (module docstring)."""
+    command = scale * amplitudes[j] * math.sin(phase + phases[j])
+    return command - bias if j == 0 else command
 
 
 def gait_shape(fish: Fish, gait: Gait, max_joint_angle: float) -> GaitShape:
