@@ -3,14 +3,11 @@ from __future__ import annotations
 
 from robofish.body import body_model
 from robofish.controller import Controller, ControllerSettings
-from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, ETA, MODE_DESCRIPTION, NU, controller_outputs
+from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, MODE_DESCRIPTION, controller_outputs
 from robofish.parameters import Fish, Water
 from robofish_fmi import FishFmu
 
-MEASURED_ETA = tuple(n for n, _, _ in ETA)
-MEASURED_NU = tuple(n for n, _, _ in NU)
-REFERENCE = tuple(f"{n}_ref" for n, _, _ in ETA)
-
+INPUTS = tuple(n for n, _, _ in CONTROLLER_INPUTS)  # eta, nu, frequency, undulation angle, bias, eta_ref
 
 class FishController(FishFmu):
     """Open loop, turning circle, 20/20 zig-zag, heading hold and 6-DOF tracking."""
@@ -29,6 +26,8 @@ class FishController(FishFmu):
         self.heading = self.psi
 
     def advance(self, current_time, step_size):
-        out = self.law.update(current_time, step_size, self.values(MEASURED_ETA), self.values(MEASURED_NU),
-                              self.frequency, self.undulation_angle, self.bias, self.values(REFERENCE))
+        inputs = self.values(INPUTS)
+        frequency, undulation_angle, bias = inputs[12:15].tolist()
+        out = self.law.update(current_time, step_size, inputs[:6], inputs[6:12], frequency, undulation_angle, bias,
+                              inputs[15:])
         self.publish(controller_outputs(out))

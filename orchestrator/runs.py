@@ -11,7 +11,6 @@ from .errors import RunError
 from .fishdraw import fish_geometry
 from .master import RunOptions, simulate
 from .metrics import compute
-from .monolithic import simulate_monolithic
 from .rundir import versions, write_results, write_summary
 from .scenario import Scenario
 from .system import fish_system
@@ -28,6 +27,7 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
             "versions": versions()}
     try:
         if fmu_dir is None:
+            from .monolithic import simulate_monolithic      # scipy: 1 s to import, only when asked
             result = simulate_monolithic(fish_system(), scenario, options)
         else:
             result = simulate(fish_system(), scenario, fmu_dir, options, progress=progress)

@@ -136,8 +136,7 @@ class Controller:
         """Commands at time t [s] for a sample period dt [s]."""
         s = self.settings
         yaw = self._heading(eta[5], frequency, dt)
-        error = eta_ref - eta
-        error[3:] = [wrap_angle(e) for e in error[3:]]
+        error = tracking_error(eta_ref, eta)
         heading_error = wrap_angle(eta_ref[5] - yaw)
         tau = np.zeros(6)
         active = t >= s.maneuver_start_time - 1e-9
@@ -172,6 +171,15 @@ class Controller:
                                          self.settings.track_integral_limit, model.weight, model.buoyancy,
                                          model.fish.cb_height)
         return tau
+
+
+@kernel
+def tracking_error(eta_ref, eta) -> np.ndarray:
+    """eta_ref - eta [m, rad], the angle errors wrapped to [-pi, pi)."""
+    error = eta_ref - eta
+    for i in range(3, 6):
+        error[i] = wrap_angle(error[i])
+    return error
 
 
 @kernel

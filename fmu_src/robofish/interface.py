@@ -98,8 +98,8 @@ def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, mean_f
 
 def controller_outputs(out: ControlOutput) -> list[float]:
     """CONTROLLER_OUTPUTS of one controller sample."""
-    return [out.frequency, out.undulation_angle, out.bias, *map(float, out.tau), *map(float, out.error),
-            out.heading]
+    return [float(out.frequency), float(out.undulation_angle), float(out.bias), *out.tau.tolist(),
+            *out.error.tolist(), float(out.heading)]
 
 
 def current_outputs(settings: Current, speed_now: float) -> list[float]:

@@ -47,7 +47,9 @@ def servo_constants(servo: Servo) -> tuple[float, float, float, float]:
 @kernel
 def clip_rate(rate, max_rate: float) -> np.ndarray:
     """Joint rates limited to +-max_rate [rad/s] (a new array)."""
-    out = np.array(rate, dtype=np.float64)
+    out = np.empty(len(rate))
+    for j in range(len(rate)):
+        out[j] = rate[j]
     clip_rate_into(out, max_rate)
     return out
 
