@@ -86,9 +86,9 @@ def test_an_unwritable_output_folder_is_refused(fmu_dir, tmp_path):
 def test_ctrl_c_ends_the_run_as_interrupted_and_keeps_the_results(fmu_dir, tmp_path):
     out = tmp_path / "run"
     process = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "trajectory", "--fmu-dir",
-                                str(fmu_dir), "--out", str(out), "--quiet", "--no-plots"],
+                                str(fmu_dir), "--out", str(out), "--quiet", "--no-plots", "--stop-time", "7200"],
                                stderr=subprocess.PIPE, text=True, cwd=REPO)
-    time.sleep(6.0)                               # loading plus a few seconds of a 450 s run
+    time.sleep(6.0)                               # loading plus a few seconds of a 7200 s run
     assert process.poll() is None
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
