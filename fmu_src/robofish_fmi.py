@@ -97,9 +97,11 @@ class FishFmu(Fmi2Slave):
         return list(fetch(self))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        attributes, names = self.__dict__, self.real_names
-        for vr, value in zip(vrs, values):
-            attributes[names[vr] if vr in names else self._real_name(vr)] = value
+        try:
+            self.__dict__.update(zip(map(self.real_names.__getitem__, vrs), values))
+        except KeyError:
+            for vr in vrs:
+                self._real_name(vr)           # raises the TypeError for the first non-Real
 
     def _real_name(self, vr: int) -> str:
         """Attribute name of the Real variable with value reference `vr`; TypeError else."""

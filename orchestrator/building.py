@@ -10,6 +10,7 @@ An FMU whose sources have not changed since its last build is left as it is.
 from __future__ import annotations
 
 import hashlib
+import sys
 import re
 import shutil
 import tempfile
@@ -47,6 +48,8 @@ def source_hash() -> str:
     for path in files:
         digest.update(path.relative_to(FMU_SRC).as_posix().encode())
         digest.update(path.read_bytes())
+    compiled = FMU_SRC / "robofish" / "_aot.tag"         # the compiled kernels, when built
+    digest.update(compiled.read_bytes() if compiled.exists() else b"no compiled kernels")
     return digest.hexdigest()
 
 
@@ -113,6 +116,7 @@ def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> list[Bu
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    compile_kernels()
     digest = source_hash()
     built = []
     for name, script in SCRIPTS.items():
@@ -133,6 +137,17 @@ def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> list[Bu
     from .system import fish_system
     write_ssp(fish_system(), out_dir, out_dir / SSP_NAME)
     return built
+
+
+def compile_kernels() -> bool:
+    """Compile the physics kernels ahead of time (robofish.aot) unless they are current;
+    True if compiled. Without a C compiler the FMUs fall back to numba's JIT (a warning)."""
+    from robofish import aot
+    try:
+        return aot.ensure_compiled()
+    except RuntimeError as error:
+        print(f"warning: {error}; the FMUs will compile their kernels when they load", file=sys.stderr)
+        return False
 
 
 def ensure_built(out_dir: Path = DEFAULT_BUILD_DIR) -> None:

@@ -262,6 +262,7 @@ class _StepPlan:
         self.inst, self.buffers = inst, buffers
         self.sources = np.array(inst.in_sources, dtype=np.intp)
         self.n_conn = len(inst.in_sources)
+        self.connected_view = buffers.in_view[:self.n_conn]
         self.component = inst.slave.component
         self.set_real = inst.slave.dll.fmi2SetReal
         self.do_step = inst.slave.dll.fmi2DoStep
@@ -374,7 +375,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                     continue
                 started = perf_counter()
                 if step.n_conn:
-                    np.take(source, step.sources, out=b.in_view[:step.n_conn])
+                    source.take(step.sources, out=step.connected_view)
                 if inst.schedules:
                     j = k // inst.ratio
                     for m, sched in enumerate(inst.schedules):

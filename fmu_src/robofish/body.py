@@ -22,7 +22,7 @@ from .added_mass import added_mass, added_mass_coriolis
 from .current import body_current
 from .damping import DragModel, drag_force, drag_model
 from .integrators import rk4_stage, rk4_update, substeps
-from .jit import kernel, vector
+from .jit import entry, kernel
 from .kinematics import (cross, euler_from_entries, euler_from_rotation, quaternion_from_euler, quaternion_rate,
                          quaternion_rotation, rotation_entries, to_body)
 from .parameters import Fish, Water
@@ -36,7 +36,7 @@ STATE_SIZE = 13
 def body_derivative_into(out, x, tau, current_ned, mass, inertia, m_added, m_total, weight, buoyancy, cb_height,
                          rho, axial, roll, sway_x, sway_cda, heave_x, heave_cda) -> None:
     """x_dot into `out` for state x, body force tau [N, N m] and NED current [m/s]; the
-    constants are `BodyModel.params` (from rho on those of damping.drag_force)."""
+    constants are those of `unpack_body_constants` (from rho on those of damping.drag_force)."""
     e0, e1, e2, e3 = x[3], x[4], x[5], x[6]
     u, v, w, p, q, r = x[7], x[8], x[9], x[10], x[11], x[12]
     rot = rotation_entries(e0, e1, e2, e3)
@@ -57,12 +57,34 @@ def body_derivative_into(out, x, tau, current_ned, mass, inertia, m_added, m_tot
         out[7 + i] = (tau[i] - c_rb[i] - c_a[i] + damping[i] - g[i] + current_term) / m_total[i]
 
 
-@kernel
-def body_derivative(x, tau, current_ned, *params) -> np.ndarray:
-    """x_dot for state x, body force tau [N, N m] and NED current [m/s] (`body_derivative_into`)."""
+@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8[::1])")
+def body_derivative(x, tau, current_ned, constants) -> np.ndarray:
+    """x_dot for state x, body force tau [N, N m] and NED current [m/s]; `constants` is
+    `BodyModel.constants` (`body_derivative_into`)."""
     out = np.empty(STATE_SIZE)
-    body_derivative_into(out, x, tau, current_ned, *params)
+    body_derivative_into(out, x, tau, current_ned, *unpack_body_constants(constants))
     return out
+
+
+def pack_body_constants(mass: float, inertia, m_added, m_total, weight: float, buoyancy: float, cb_height: float,
+                        drag: DragModel) -> np.ndarray:
+    """The body's constants in one array (one argument costs a compiled call less than
+    fourteen): [m, W, B, h_B, rho, axial, roll, N_sway, N_heave, I (3), M_A (6), M (6),
+    sway x, sway C_D A, heave x, heave C_D A]; `unpack_body_constants` reads it."""
+    head = [mass, weight, buoyancy, cb_height, drag.rho, drag.axial, drag.roll, len(drag.sway_x), len(drag.heave_x)]
+    return np.concatenate((head, inertia, m_added, m_total, drag.sway_x, drag.sway_cda, drag.heave_x,
+                           drag.heave_cda)).astype(float)
+
+
+@kernel
+def unpack_body_constants(c: np.ndarray) -> tuple:
+    """(mass, inertia, m_added, m_total, weight, buoyancy, cb_height, rho, axial, roll, sway_x,
+    sway_cda, heave_x, heave_cda) of `pack_body_constants`, arrays as views."""
+    n_sway, n_heave = int(c[7]), int(c[8])
+    sway = 24
+    heave = sway + 2 * n_sway
+    return (c[0], c[9:12], c[12:18], c[18:24], c[1], c[2], c[3], c[4], c[5], c[6], c[sway:sway + n_sway],
+            c[sway + n_sway:heave], c[heave:heave + n_heave], c[heave + n_heave:heave + 2 * n_heave])
 
 
 @kernel
@@ -73,21 +95,24 @@ def normalize_into(x: np.ndarray) -> None:
         x[i] /= norm
 
 
-def normalize(x: np.ndarray) -> np.ndarray:
-    """The state with its quaternion projected back to unit length."""
-    x = np.array(x, dtype=float)
+@entry("f8[::1](f8[::1])")
+def normalized(x: np.ndarray) -> np.ndarray:
+    """A copy of the state with its quaternion projected back to unit length."""
+    x = x.copy()
     normalize_into(x)
     return x
 
 
-@kernel
-def body_advance(x, tau, current_ned, h: float, substeps: int, mass, inertia, m_added, m_total, weight, buoyancy,
-                 cb_height, rho, axial, roll, sway_x, sway_cda, heave_x, heave_cda) -> np.ndarray:
+def normalize(x: np.ndarray) -> np.ndarray:
+    """The state with its quaternion projected back to unit length."""
+    return normalized(np.ascontiguousarray(x, dtype=float))
+
+
+@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, i8, f8[::1])")
+def body_advance(x, tau, current_ned, h: float, substeps: int, constants) -> np.ndarray:
     """x after a step h [s] at constant tau and current: `substeps` RK4 steps, the
-    quaternion normalised after each. The constants are spelt out, not *args: numba
-    types a star argument slowly (5 us a call)."""
-    params = (mass, inertia, m_added, m_total, weight, buoyancy, cb_height, rho, axial, roll, sway_x, sway_cda,
-              heave_x, heave_cda)
+    quaternion normalised after each; `constants` is `BodyModel.constants`."""
+    params = unpack_body_constants(constants)
     x = x.copy()
     k1, k2, k3, k4, stage = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),
                              np.empty(STATE_SIZE), np.empty(STATE_SIZE))
@@ -117,22 +142,21 @@ class BodyModel:
     drag: DragModel
     weight: float
     buoyancy: float
-    params: tuple = ()          # the constants above as `body_derivative` takes them (flat:
-                                # numba types a tuple argument slowly)
+    constants: np.ndarray = None    # the constants above packed for the kernels (pack_body_constants)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "params", (
-            float(self.mass), vector(self.inertia), vector(self.m_added), vector(self.m_total), float(self.weight),
-            float(self.buoyancy), float(self.fish.cb_height), *self.drag.coefficients))
+        object.__setattr__(self, "constants", pack_body_constants(
+            self.mass, self.inertia, self.m_added, self.m_total, self.weight, self.buoyancy, self.fish.cb_height,
+            self.drag))
 
     def derivative(self, x: np.ndarray, tau: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
         """x_dot for state x, body force tau [N, N m] and NED current [m/s]."""
-        return body_derivative(x, tau, current_ned, *self.params)
+        return body_derivative(_vector(x), _vector(tau), _vector(current_ned), self.constants)
 
     def advance(self, x: np.ndarray, tau: np.ndarray, current_ned: np.ndarray, h: float,
                 max_substep: float) -> np.ndarray:
         """x after a step h [s] by RK4 sub-steps of at most `max_substep` [s]."""
-        return body_advance(x, tau, current_ned, float(h), substeps(h, max_substep), *self.params)
+        return body_advance(x, tau, current_ned, float(h), substeps(h, max_substep), self.constants)
 
     def kinetic_energy(self, nu: np.ndarray) -> float:
         """1/2 nu^T (M_RB + M_A) nu [J], conserved by the Coriolis terms."""
@@ -150,12 +174,17 @@ def body_model(fish: Fish, water: Water) -> BodyModel:
                      buoyancy=water.water_density * water.gravity * fish.volume)
 
 
+def _vector(values) -> np.ndarray:
+    """A contiguous float array, as the compiled kernels take them."""
+    return np.ascontiguousarray(values, dtype=float)
+
+
 def initial_state(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Body state from eta = [n, e, d, phi, theta, psi] and nu (SI, rad)."""
     return np.concatenate((eta[:3], quaternion_from_euler(*eta[3:]), nu))
 
 
-@kernel
+@entry("f8[::1](f8[::1], f8[::1])")
 def body_output_values(x, current_ned) -> np.ndarray:
     """[n, e, d, phi, theta, psi, nu, nu_r, speed over ground] [m, rad, m/s, rad/s] of body
     state x in a NED current (interface.BODY_OUTPUTS)."""

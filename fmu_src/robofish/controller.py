@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body import BodyModel
-from .jit import kernel
+from .jit import entry
 from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
@@ -75,26 +75,6 @@ class ControlOutput:
     heading: float              # tail-beat-averaged unwrapped yaw [rad]
 
 
-class RunningSum:
-    """A sum kept up to date as terms come and go, compensated (Neumaier 1974) so that
-    adding and removing thousands of yaw samples loses no more than a few ulps."""
-
-    def __init__(self) -> None:
-        self.total = 0.0
-        self.compensation = 0.0
-
-    def add(self, x: float) -> None:
-        t = self.total + x
-        if abs(self.total) >= abs(x):
-            self.compensation += (self.total - t) + x
-        else:
-            self.compensation += (x - t) + self.total
-        self.total = t
-
-    def value(self) -> float:
-        return self.total + self.compensation
-
-
 class Controller:
     """Sampled controller; `update` is called once per controller step."""
 
@@ -110,7 +90,7 @@ class Controller:
         self.kd = 3.0 * model.m_total * w
         self.ki = model.m_total * w ** 3
         self.yaw_samples: deque[float] = deque()
-        self.yaw_total = RunningSum()        # of yaw_samples
+        self.yaw_total = self.yaw_total_error = 0.0      # sum of yaw_samples and its rounding error
         self.previous_heading: float | None = None
         self.integral = np.zeros(6)
         self.heading_integral = 0.0
@@ -123,13 +103,15 @@ class Controller:
         """Unwrapped yaw averaged over the last tail-beat period 1/frequency, at most
         MAX_HEADING_WINDOW (a tail at rest or beating slower has no period to average) [rad]."""
         self.yaw = psi if self.yaw is None else self.yaw + wrap_angle(psi - self.yaw)
-        self.yaw_samples.append(self.yaw)
-        self.yaw_total.add(self.yaw)
+        samples = self.yaw_samples
+        samples.append(self.yaw)
+        total, compensation = _compensated_add(self.yaw_total, self.yaw_total_error, self.yaw)
         period = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
         window = max(1, round(period / dt))
-        while len(self.yaw_samples) > window:
-            self.yaw_total.add(-self.yaw_samples.popleft())
-        return self.yaw_total.value() / len(self.yaw_samples)
+        while len(samples) > window:
+            total, compensation = _compensated_add(total, compensation, -samples.popleft())
+        self.yaw_total, self.yaw_total_error = total, compensation
+        return (total + compensation) / len(samples)
 
     def update(self, t: float, dt: float, eta: np.ndarray, nu: np.ndarray, frequency: float,
                undulation_angle: float, bias: float, eta_ref: np.ndarray) -> ControlOutput:
@@ -173,7 +155,15 @@ class Controller:
         return tau
 
 
-@kernel
+def _compensated_add(total: float, error: float, x: float) -> tuple[float, float]:
+    """(total + x, accumulated rounding error) by Neumaier's (1974) compensated summation:
+    a running sum of thousands of yaw samples added and removed stays within a few ulps."""
+    t = total + x
+    error += (total - t) + x if abs(total) >= abs(x) else (x - t) + total
+    return t, error
+
+
+@entry("f8[::1](f8[::1], f8[::1])")
 def tracking_error(eta_ref, eta) -> np.ndarray:
     """eta_ref - eta [m, rad], the angle errors wrapped to [-pi, pi)."""
     error = eta_ref - eta
@@ -182,7 +172,7 @@ def tracking_error(eta_ref, eta) -> np.ndarray:
     return error
 
 
-@kernel
+@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1], f8[::1], f8, f8, f8, f8)")
 def track_force(eta, nu, error, integral, dt: float, kp, ki, kd, limit: float, weight: float, buoyancy: float,
                 cb_height: float) -> tuple[np.ndarray, np.ndarray]:
     """tau = g_hat(eta) + J^T(eta) [Kp e + Ki int e] - Kd nu [N, N m] (Fossen 2011 eq. 12.150)

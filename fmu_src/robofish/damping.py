@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .jit import kernel, vector
+from .jit import kernel
 from .parameters import Fish, Water
 
 STRIPS = 16  # Gauss-Legendre nodes along the hull; exact for polynomials of degree 31
@@ -64,9 +64,8 @@ class DragModel:
 
     @property
     def coefficients(self) -> tuple:
-        """The arguments of `drag_force` after nu_r, stations as kernel vectors."""
-        return (self.rho, self.axial, self.roll, vector(self.sway_x), vector(self.sway_cda),
-                vector(self.heave_x), vector(self.heave_cda))
+        """The arguments of `drag_force` after nu_r."""
+        return self.rho, self.axial, self.roll, self.sway_x, self.sway_cda, self.heave_x, self.heave_cda
 
     def force(self, nu_r) -> tuple[float, ...]:
         """-D(nu_r) nu_r [N, N m] (`drag_force`)."""

@@ -93,7 +93,7 @@ def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, mean_f
     `mean_force` is the force averaged over the last step (the instantaneous one if None)."""
     if mean_force is None:
         mean_force = model.tail_state(z, nu_r).force
-    return propulsion_output_values(z, nu_r, mean_force, *model.tail).tolist()
+    return propulsion_output_values(z, nu_r, mean_force, model.constants).tolist()
 
 
 def controller_outputs(out: ControlOutput) -> list[float]:

@@ -1,43 +1,66 @@
-"""Optional compilation of the physics hot path with numba, cached on disk by content.
+"""Compilation of the physics hot path: ahead of time, just in time, or none.
 
-`kernel` marks a function of floats, tuples and float arrays that numba can compile.
-With numba installed the function is compiled on its first call (nopython mode, no
-fastmath: IEEE arithmetic as in Python) and the machine code is cached; without numba,
-or with ROBOFISH_JIT=0 in the environment, the same function runs as plain Python,
-with the same results to rounding. `ENABLED` tells which.
+`kernel` marks a function of floats, tuples and float arrays that numba can compile;
+`entry(signature)` marks a kernel that Python code calls (the FMUs' steps, the
+monolithic reference's right-hand side) with its numba signature. Three modes, the
+first available wins (`MODE` tells which):
 
-The cache is keyed on each source file's content, not on its path: an FMU host
-extracts the FMU into a new temporary folder every time, so numba's own locators
-(keyed on the folder, or writing beside the source) would compile again at every
-load. Cache folder: ROBOFISH_CACHE_DIR, else $XDG_CACHE_HOME/robofish or
-~/.cache/robofish; if it cannot be written the functions are compiled uncached.
-Numba keeps the CPU and numba version in its index, so one folder serves several
-machines and versions.
+- "aot": `python build.py` compiles every entry ahead of time into the extension
+  module `robofish/_aot` (numba.pycc; `robofish.aot`), stamped with the hash of this
+  package's sources. When it is there and its stamp matches, the entries are its
+  functions and numba is not even imported: loading costs milliseconds, where numba's
+  own start (import and first dispatch) costs about one second and 90 MB. The kernels
+  that are not entries then run as plain Python (tests and helpers only).
+- "jit": numba compiles each kernel on its first call (nopython mode, no fastmath:
+  IEEE arithmetic as in Python) and caches the machine code on disk, keyed on the
+  content of the sources, not on their path (an FMU host extracts the FMU into a new
+  temporary folder every time). Cache folder: ROBOFISH_CACHE_DIR, else
+  $XDG_CACHE_HOME/robofish or ~/.cache/robofish; uncached if it cannot be written.
+- "python": without numba, or with ROBOFISH_JIT=0, every kernel runs as plain Python,
+  with the same results to rounding. ROBOFISH_AOT=0 skips the compiled module.
 """
 from __future__ import annotations
 
 import functools
 import hashlib
+import importlib
 import os
 from pathlib import Path
 from typing import Callable, TypeVar
 
-import numpy as np
-
 F = TypeVar("F", bound=Callable)
+PACKAGE = Path(__file__).parent
+ENTRIES: dict[str, tuple[Callable, str]] = {}   # name -> (Python function, numba signature)
 
 
-def cache_dir() -> Path:
-    """Folder of the compiled-code cache (see the module docstring)."""
-    if os.environ.get("ROBOFISH_CACHE_DIR"):
-        return Path(os.environ["ROBOFISH_CACHE_DIR"])
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(root) / "robofish"
+def _switched_off(variable: str) -> bool:
+    return os.environ.get(variable, "1").strip().lower() in ("0", "false", "no", "off")
+
+
+@functools.lru_cache(maxsize=None)
+def source_tag() -> int:
+    """A 60-bit integer from the sha256 of every source file of this package, in name order:
+    the stamp of a compiled module built from exactly these sources."""
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return int(digest.hexdigest()[:15], 16)
+
+
+def _load_aot():
+    """The compiled module `robofish._aot` if present, wanted and built from these sources."""
+    if _switched_off("ROBOFISH_AOT") or _switched_off("ROBOFISH_JIT"):
+        return None
+    try:
+        module = importlib.import_module(f"{__package__}._aot")
+    except ImportError:             # not built, or built for another Python or platform
+        return None
+    return module if module.source_tag() == source_tag() else None
 
 
 def _load_numba():
-    """The numba module, or None if it is missing or switched off by ROBOFISH_JIT=0."""
-    if os.environ.get("ROBOFISH_JIT", "1").strip() in ("0", "false", "no", "off"):
+    """(numba, numba.core.caching), or None if numba is missing or switched off."""
+    if _switched_off("ROBOFISH_JIT"):
         return None
     try:
         import numba
@@ -47,21 +70,31 @@ def _load_numba():
     return numba, caching
 
 
-_NUMBA = _load_numba()
-ENABLED = _NUMBA is not None
+AOT = _load_aot()
+_NUMBA = None if AOT is not None else _load_numba()
+MODE = "aot" if AOT is not None else "jit" if _NUMBA is not None else "python"
 
-if ENABLED:
+
+def cache_dir() -> Path:
+    """Folder of the just-in-time compiled code (see the module docstring)."""
+    if os.environ.get("ROBOFISH_CACHE_DIR"):
+        return Path(os.environ["ROBOFISH_CACHE_DIR"])
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "robofish"
+
+
+if _NUMBA is not None:
     numba, caching = _NUMBA
 
     class ContentLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
-        """Cache path <cache_dir>/<module>-<sha256 of the source and of this package>: the
+        """Cache path <cache_dir>/<module>-<hash of the source and of this package>: the
         same files in any folder. The package is in the key because a compiled kernel
         contains the kernels it calls, and numba does not notice when those change."""
 
         def __init__(self, py_func, py_file):
             self._py_file = py_file
             self._lineno = py_func.__code__.co_firstlineno
-            digest = hashlib.sha256(Path(py_file).read_bytes() + _package_digest()).hexdigest()[:24]
+            digest = hashlib.sha256(Path(py_file).read_bytes() + str(source_tag()).encode()).hexdigest()[:24]
             self._cache_path = str(cache_dir() / f"{Path(py_file).stem}-{digest}")
 
         def get_cache_path(self):
@@ -76,18 +109,9 @@ if ENABLED:
         _impl_class = ContentCacheImpl
 
 
-@functools.lru_cache(maxsize=None)
-def _package_digest() -> bytes:
-    """sha256 of every source file of this package, in name order."""
-    digest = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    return digest.digest()
-
-
 def kernel(fn: F) -> F:
-    """`fn` compiled by numba with the content-keyed cache, or `fn` itself without numba."""
-    if not ENABLED:
+    """`fn` compiled by numba (mode "jit"), else `fn` itself."""
+    if _NUMBA is None:
         return fn
     compiled = numba.njit(fn)
     try:
@@ -97,9 +121,11 @@ def kernel(fn: F) -> F:
     return compiled
 
 
-def vector(values) -> object:
-    """A float vector as kernels take it fastest: a contiguous array when compiled, a
-    tuple of floats in plain Python (indexing a numpy array from Python is slow)."""
-    if ENABLED:
-        return np.ascontiguousarray(values, dtype=float)
-    return tuple(float(v) for v in values)
+def entry(signature: str) -> Callable[[F], F]:
+    """Mark a kernel that Python calls, with its numba signature (e.g.
+    "f8[::1](f8[::1], f8)"): the compiled module's function in mode "aot", else `kernel`.
+    Arrays passed to it must be contiguous float64 (the signature's f8[::1])."""
+    def mark(fn: F) -> F:
+        ENTRIES[fn.__name__] = (fn, signature)
+        return getattr(AOT, fn.__name__) if AOT is not None else kernel(fn)
+    return mark

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .integrators import rk4_stage, rk4_update, substeps
-from .jit import kernel, vector
+from .jit import entry, kernel
 from .lighthill import reactive_force, virtual_mass
 from .parameters import Fish, Gait, Servo, Thrust, Water
-from .servo import clip_rate, clip_rate_into, joint_acceleration, servo_constants
+from .servo import clip_rate_into, joint_acceleration, servo_constants
 from .tail import GaitShape, gait_shape, joint_command, tip_kinematics
 
 
@@ -40,12 +40,36 @@ def propulsion_derivative_into(out, z, frequency: float, scale: float, bias: flo
                                             max_angle, max_rate)
 
 
-@kernel
-def propulsion_derivative(z, frequency: float, scale: float, bias: float, *drive) -> np.ndarray:
-    """z_dot (`propulsion_derivative_into`)."""
+@entry("f8[::1](f8[::1], f8, f8, f8, f8[::1])")
+def propulsion_derivative(z, frequency: float, scale: float, bias: float, constants) -> np.ndarray:
+    """z_dot (`propulsion_derivative_into`); `constants` is `Propulsor.constants`."""
     out = np.empty(len(z))
-    propulsion_derivative_into(out, z, frequency, scale, bias, *drive)
+    propulsion_derivative_into(out, z, frequency, scale, bias, *unpack_propulsion_constants(constants)[:6])
     return out
+
+
+def pack_propulsion_constants(shape: GaitShape, servo: Servo, links, fin_chord: float, x0: float,
+                              m_v: float) -> np.ndarray:
+    """The propulsion's constants in one array: [servo constants (4), fin chord, x of joint 0,
+    m_v, N, joint amplitudes (N), joint phases (N), link lengths (N)];
+    `unpack_propulsion_constants` reads it."""
+    head = [*servo_constants(servo), fin_chord, x0, m_v, len(links)]
+    return np.concatenate((head, shape.amplitudes, shape.phases, links)).astype(float)
+
+
+@kernel
+def unpack_propulsion_constants(c: np.ndarray) -> tuple:
+    """(amplitudes, phases, natural frequency, damping ratio, max angle, max rate, links,
+    fin chord, x0, m_v) of `pack_propulsion_constants`: the arguments of
+    `propulsion_derivative_into` after the bias, then those of `tail_force` after nu_r."""
+    n = int(c[7])
+    return (c[8:8 + n], c[8 + n:8 + 2 * n], c[0], c[1], c[2], c[3], c[8 + 2 * n:8 + 3 * n], c[4], c[5], c[6])
+
+
+@entry("UniTuple(f8, 8)(f8[::1], f8[::1], f8[::1])")
+def tail_state_values(z, nu_r, constants) -> tuple[float, ...]:
+    """`tail_force` for `Propulsor.constants`."""
+    return tail_force(z, nu_r, *unpack_propulsion_constants(constants)[6:])
 
 
 @kernel
@@ -60,16 +84,16 @@ def tail_force(z, nu_r, links, fin_chord: float, x0: float, m_v: float) -> tuple
     return fx, fy, x * fy - y * fx, x, y, vx, vy, fin_angle
 
 
-@kernel
+@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8, i8, f8, f8, f8, f8[::1], f8[::1], f8[::1])")
 def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: float, bias: float, nu_r, nu_r_rate,
-                       amplitudes, phases, natural_frequency, damping_ratio, max_angle, max_rate,
-                       links, fin_chord, x0, m_v) -> tuple[np.ndarray, np.ndarray]:
+                       constants) -> tuple[np.ndarray, np.ndarray]:
     """State after a step h [s] by `substeps` RK4 steps (joint rates clipped after each),
     and the force averaged over the step by the trapezoidal rule on the sub-step ends
-    [N, N m], the body velocity nu_r extrapolated with nu_r_rate [per s]. The constants
-    are `Propulsor.params` then `Propulsor.tail`, spelt out (numba types *args slowly)."""
-    drive = (amplitudes, phases, natural_frequency, damping_ratio, max_angle, max_rate)
-    tail = (links, fin_chord, x0, m_v)
+    [N, N m], the body velocity nu_r extrapolated with nu_r_rate [per s]; `constants` is
+    `Propulsor.constants`."""
+    params = unpack_propulsion_constants(constants)
+    drive, tail = params[:6], params[6:]
+    links, max_rate = tail[0], drive[5]
     n = len(links)
     dt = h / substeps
     z = z.copy()
@@ -100,12 +124,12 @@ def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: floa
     return z, mean
 
 
-@kernel
-def propulsion_output_values(z, nu_r, mean_force, links, fin_chord: float, x0: float, m_v: float) -> np.ndarray:
+@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8[::1])")
+def propulsion_output_values(z, nu_r, mean_force, constants) -> np.ndarray:
     """[X, Y, Z, K, M, N, theta_1..N, tip x, y, vx, vy, fin angle, gait phase in [0, 2 pi),
     mean force over the step] of state z (interface.PROPULSION_OUTPUTS)."""
-    n = len(links)
-    fx, fy, fn, x, y, vx, vy, fin_angle = tail_force(z, nu_r, links, fin_chord, x0, m_v)
+    n = int(constants[7])
+    fx, fy, fn, x, y, vx, vy, fin_angle = tail_force(z, nu_r, *unpack_propulsion_constants(constants)[6:])
     out = np.zeros(18 + n)
     out[0], out[1], out[5] = fx, fy, fn
     for j in range(n):
@@ -115,6 +139,14 @@ def propulsion_output_values(z, nu_r, mean_force, links, fin_chord: float, x0: f
     for i in range(6):
         out[12 + n + i] = mean_force[i]
     return out
+
+
+@entry("f8[::1](f8[::1], i8, f8)")
+def clipped_rates(z, joints: int, max_rate: float) -> np.ndarray:
+    """A copy of state z with the joint rates limited to +-max_rate [rad/s]."""
+    z = z.copy()
+    clip_rate_into(z[1 + joints:], max_rate)
+    return z
 
 
 @dataclass(frozen=True)
@@ -134,15 +166,11 @@ class Propulsor:
     shape: GaitShape
     links: np.ndarray
     m_v: float
-    params: tuple = ()      # amplitudes, phases, servo constants: `propulsion_derivative`'s
-    tail: tuple = ()        # links, fin chord, x of joint 0, m_v: `tail_force`'s (flat: numba
-                            # types a tuple argument slowly)
+    constants: np.ndarray = None    # packed for the kernels (pack_propulsion_constants)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "params", (vector(self.shape.amplitudes), vector(self.shape.phases),
-                                            *(float(c) for c in servo_constants(self.servo))))
-        object.__setattr__(self, "tail", (vector(self.links), float(self.fish.fin_chord),
-                                          float(-self.fish.semi_length), float(self.m_v)))
+        object.__setattr__(self, "constants", pack_propulsion_constants(
+            self.shape, self.servo, self.links, self.fish.fin_chord, -self.fish.semi_length, self.m_v))
 
     @property
     def joints(self) -> int:
@@ -155,18 +183,16 @@ class Propulsor:
 
     def derivative(self, z: np.ndarray, frequency: float, undulation_angle: float, bias: float) -> np.ndarray:
         """z_dot for commanded frequency [Hz], undulation angle [rad] and bias [rad]."""
-        return propulsion_derivative(z, float(frequency), self.shape.scale_for(undulation_angle), float(bias),
-                                     *self.params)
+        return propulsion_derivative(np.ascontiguousarray(z, dtype=float), float(frequency),
+                                     self.shape.scale_for(undulation_angle), float(bias), self.constants)
 
     def project(self, z: np.ndarray) -> np.ndarray:
         """State with the joint rates clipped to the servo rate limit (after a step)."""
-        z = z.copy()
-        z[1 + self.joints:] = clip_rate(z[1 + self.joints:], self.servo.servo_max_rate)
-        return z
+        return clipped_rates(np.ascontiguousarray(z, dtype=float), self.joints, self.servo.servo_max_rate)
 
     def tail_state(self, z: np.ndarray, nu_r: np.ndarray) -> TailState:
         """Force and tail motion for state z and body velocity relative to the water."""
-        fx, fy, fn, x, y, vx, vy, fin_angle = tail_force(z, nu_r, *self.tail)
+        fx, fy, fn, x, y, vx, vy, fin_angle = tail_state_values(z, nu_r, self.constants)
         return TailState(np.array([fx, fy, 0.0, 0.0, 0.0, fn]), (x, y), (vx, vy), fin_angle)
 
 
@@ -179,8 +205,7 @@ def advance_with_mean_force(model: Propulsor, z: np.ndarray, h: float, max_subst
     velocity nu_r is extrapolated over the step with `nu_r_rate` [per s] when given."""
     rate = np.zeros(6) if nu_r_rate is None else nu_r_rate
     return propulsion_advance(z, float(h), substeps(h, max_substep), float(frequency),
-                              model.shape.scale_for(undulation_angle), float(bias), nu_r, rate, *model.params,
-                              *model.tail)
+                              model.shape.scale_for(undulation_angle), float(bias), nu_r, rate, model.constants)
 
 
 def propulsor(fish: Fish, water: Water, servo: Servo, gait: Gait, thrust: Thrust) -> Propulsor:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .jit import kernel, vector
+from .jit import kernel
 from .parameters import Fish, Gait
 
 PHASE_SAMPLES = 256  # phases per cycle when the tip's largest excursion is searched
@@ -88,8 +88,8 @@ class GaitShape:
 
     def commands(self, phase: float, undulation_angle: float, bias: float) -> np.ndarray:
         """Joint commands theta_j [rad] at gait phase `phase` [rad]."""
-        return joint_commands(phase, self.scale_for(undulation_angle), bias, vector(self.amplitudes),
-                              vector(self.phases))
+        return joint_commands(phase, self.scale_for(undulation_angle), bias, np.array(self.amplitudes),
+                              np.array(self.phases))
 
 
 @kernel
