@@ -6,7 +6,8 @@ import dataclasses
 import numpy as np
 
 from robofish.body import body_model, initial_state
-from robofish.interface import BODY_INPUTS, BODY_OUTPUTS, body_outputs
+from robofish.integrators import substeps
+from robofish.interface import BODY_INPUTS, BODY_OUTPUTS, body_outputs, body_step
 from robofish.parameters import Fish, InitialState, Water
 from robofish_fmi import FishFmu
 
@@ -32,7 +33,6 @@ class FishBody(FishFmu):
         self.publish(body_outputs(self.state, self.values(CURRENT_INPUTS)))
 
     def advance(self, current_time, step_size):
-        inputs = self.values(INPUTS)
-        current = inputs[12:]
-        self.state = self.model.advance(self.state, inputs[:6] + inputs[6:12], current, step_size, self.max_substep)
-        self.publish(body_outputs(self.state, current))
+        self.state, outputs = body_step(self.state, self.values(INPUTS), step_size,
+                                        substeps(step_size, self.max_substep), self.model.constants)
+        self.publish(outputs.tolist())

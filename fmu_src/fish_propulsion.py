@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import math
 
-from robofish.interface import PROPULSION_INPUTS, PROPULSION_OUTPUTS, propulsion_outputs
+from robofish.integrators import substeps
+from robofish.interface import PROPULSION_INPUTS, PROPULSION_OUTPUTS, propulsion_outputs, propulsion_step
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
-from robofish.propulsor import advance_with_mean_force, propulsor
+from robofish.propulsor import propulsor
 from robofish_fmi import FishFmu
 
-RELATIVE = tuple(name for name, _, _ in PROPULSION_INPUTS[3:])
+INPUTS = tuple(name for name, _, _ in PROPULSION_INPUTS)     # frequency, undulation angle, bias, nu_r
+RELATIVE = INPUTS[3:]
 
 
 class FishPropulsion(FishFmu):
@@ -39,9 +41,9 @@ class FishPropulsion(FishFmu):
 
     def advance(self, current_time, step_size):
         self.check_commands()
-        nu_r = self.values(RELATIVE)
-        rate = (nu_r - self.previous_nu_r) / self.previous_step if self.previous_step else None
-        self.state, mean_force = advance_with_mean_force(self.model, self.state, step_size, self.max_substep,
-                                                         self.frequency, self.undulation_angle, self.bias, nu_r, rate)
-        self.previous_nu_r, self.previous_step = nu_r, step_size
-        self.publish(propulsion_outputs(self.model, self.state, nu_r, mean_force))
+        inputs = self.values(INPUTS)
+        self.state, outputs = propulsion_step(self.state, inputs, self.previous_nu_r, self.previous_step, step_size,
+                                              substeps(step_size, self.max_substep),
+                                              self.model.shape.scale_for(self.undulation_angle), self.model.constants)
+        self.previous_nu_r, self.previous_step = inputs[3:], step_size
+        self.publish(outputs.tolist())

@@ -21,7 +21,7 @@ import numpy as np
 from .added_mass import added_mass, added_mass_coriolis
 from .current import body_current
 from .damping import DragModel, drag_force, drag_model
-from .integrators import rk4_stage, rk4_update, substeps
+from .integrators import rk4_stage, rk4_update
 from .jit import entry, kernel
 from .kinematics import (cross, euler_from_entries, euler_from_rotation, quaternion_from_euler, quaternion_rate,
                          quaternion_rotation, rotation_entries, to_body)
@@ -152,11 +152,6 @@ class BodyModel:
     def derivative(self, x: np.ndarray, tau: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
         """x_dot for state x, body force tau [N, N m] and NED current [m/s]."""
         return body_derivative(_vector(x), _vector(tau), _vector(current_ned), self.constants)
-
-    def advance(self, x: np.ndarray, tau: np.ndarray, current_ned: np.ndarray, h: float,
-                max_substep: float) -> np.ndarray:
-        """x after a step h [s] by RK4 sub-steps of at most `max_substep` [s]."""
-        return body_advance(x, tau, current_ned, float(h), substeps(h, max_substep), self.constants)
 
     def kinetic_energy(self, nu: np.ndarray) -> float:
         """1/2 nu^T (M_RB + M_A) nu [J], conserved by the Coriolis terms."""

@@ -89,6 +89,8 @@ class Controller:
         self.kp = 3.0 * model.m_total * w * w
         self.kd = 3.0 * model.m_total * w
         self.ki = model.m_total * w ** 3
+        self.track_constants = np.concatenate((self.kp, self.ki, self.kd, [
+            settings.track_integral_limit, model.weight, model.buoyancy, model.fish.cb_height]))
         self.yaw_samples: deque[float] = deque()
         self.yaw_total = self.yaw_total_error = 0.0      # sum of yaw_samples and its rounding error
         self.previous_heading: float | None = None
@@ -148,10 +150,7 @@ class Controller:
     def _track(self, eta: np.ndarray, nu: np.ndarray, error: np.ndarray, dt: float) -> np.ndarray:
         """6-DOF PID with restoring feed-forward (module docstring)."""
         check_euler_attitude(float(eta[4]))
-        model = self.model
-        tau, self.integral = track_force(eta, nu, error, self.integral, dt, self.kp, self.ki, self.kd,
-                                         self.settings.track_integral_limit, model.weight, model.buoyancy,
-                                         model.fish.cb_height)
+        tau, self.integral = track_force(eta, nu, error, self.integral, dt, self.track_constants)
         return tau
 
 
@@ -172,11 +171,13 @@ def tracking_error(eta_ref, eta) -> np.ndarray:
     return error
 
 
-@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1], f8[::1], f8, f8, f8, f8)")
-def track_force(eta, nu, error, integral, dt: float, kp, ki, kd, limit: float, weight: float, buoyancy: float,
-                cb_height: float) -> tuple[np.ndarray, np.ndarray]:
+@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8[::1])")
+def track_force(eta, nu, error, integral, dt: float, constants) -> tuple[np.ndarray, np.ndarray]:
     """tau = g_hat(eta) + J^T(eta) [Kp e + Ki int e] - Kd nu [N, N m] (Fossen 2011 eq. 12.150)
-    and the integral Ki int e advanced by dt [s], each entry limited to +-limit."""
+    and the integral Ki int e advanced by dt [s], each entry limited to +-limit; `constants`
+    is [Kp (6), Ki (6), Kd (6), limit, W, B, h_B] (Controller.track_constants)."""
+    kp, ki, kd = constants[0:6], constants[6:12], constants[12:18]
+    limit, weight, buoyancy, cb_height = constants[18], constants[19], constants[20], constants[21]
     new_integral = np.empty(6)
     for i in range(6):
         new_integral[i] = min(limit, max(-limit, integral[i] + ki[i] * error[i] * dt))

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .integrators import rk4_stage, rk4_update, substeps
+from .integrators import rk4_stage, rk4_update
 from .jit import entry, kernel
 from .lighthill import reactive_force, virtual_mass
 from .parameters import Fish, Gait, Servo, Thrust, Water
@@ -194,18 +194,6 @@ class Propulsor:
         """Force and tail motion for state z and body velocity relative to the water."""
         fx, fy, fn, x, y, vx, vy, fin_angle = tail_state_values(z, nu_r, self.constants)
         return TailState(np.array([fx, fy, 0.0, 0.0, 0.0, fn]), (x, y), (vx, vy), fin_angle)
-
-
-def advance_with_mean_force(model: Propulsor, z: np.ndarray, h: float, max_substep: float, frequency: float,
-                            undulation_angle: float, bias: float, nu_r: np.ndarray,
-                            nu_r_rate: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """State after a step h [s] by RK4 sub-steps, and the force averaged over the step by
-    the trapezoidal rule on the sub-step ends [N, N m]: the step's impulse divided by h,
-    which a body held at constant force over the step then receives exactly. The body
-    velocity nu_r is extrapolated over the step with `nu_r_rate` [per s] when given."""
-    rate = np.zeros(6) if nu_r_rate is None else nu_r_rate
-    return propulsion_advance(z, float(h), substeps(h, max_substep), float(frequency),
-                              model.shape.scale_for(undulation_angle), float(bias), nu_r, rate, model.constants)
 
 
 def propulsor(fish: Fish, water: Water, servo: Servo, gait: Gait, thrust: Thrust) -> Propulsor:
