@@ -16,12 +16,14 @@ from orchestrator.system import System
 from orchestrator.units import convert
 
 
-def run_in_process(system: System, scenario: Scenario, stop_time: float) -> float:
-    """Seconds to simulate `stop_time` of `scenario` in process; parameters are resolved
-    as the master does, time series are held at their first row (the cost is the same)."""
+def run_in_process(system: System, scenario: Scenario, stop_time: float, steps: dict[str, float] | None = None
+                   ) -> float:
+    """Seconds to simulate `stop_time` of `scenario` in process at the scenario's steps (or
+    `steps`); parameters are resolved as the master does, time series are held at their
+    first row (the cost is the same)."""
     if str(FMU_SRC) not in sys.path:
         sys.path.insert(0, str(FMU_SRC))
-    steps, base = resolve_steps(system, scenario, RunOptions())
+    steps, base = resolve_steps(system, scenario, RunOptions(steps=steps or {}))
     instances, values = resolve_without_fmus(system, scenario.parameters)
     for series in scenario.series:
         inst, _, var = series.target.partition(".")

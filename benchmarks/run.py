@@ -36,6 +36,11 @@ from orchestrator.system import fish_system  # noqa: E402
 
 SCENARIOS = ("forward", "zigzag", "trajectory")
 QUICK_STOP = 20.0
+REPEATS = 3             # process runs per scenario: the median is reported, and the least
+# The trajectory with the tail and body at the 100 Hz of the other scenarios, for comparison
+# with its own scenario's steps (body 0.02 s, propulsion 0.1 s).
+TRAJECTORY_AT_100_HZ = ("--step", "body=0.01", "--step", "propulsion=0.01")
+KERNEL_MODES = {"aot": {}, "jit": {"ROBOFISH_AOT": "0"}, "python": {"ROBOFISH_JIT": "0"}}
 
 
 def timed_process(args: list[str]) -> tuple[float, float, int]:
@@ -54,25 +59,69 @@ def orchestrator(*args: str) -> list[str]:
     return [sys.executable, "-m", "orchestrator.cli", *args]
 
 
-def bench_scenario(name: str, stop: float | None, out: Path) -> dict:
-    run_dir = out / name
+def median_process(args: list[str], repeats: int) -> tuple[float, float, float]:
+    """(median wall [s], least wall [s], peak memory [MB]) of `repeats` runs of a command."""
+    runs = sorted(timed_process(args)[:2] for _ in range(repeats))
+    return runs[len(runs) // 2][0], runs[0][0], max(memory for _, memory in runs)
+
+
+def bench_scenario(name: str, stop: float | None, out: Path, extra: tuple[str, ...] = (), label: str = "") -> dict:
+    run_dir = out / (label or name)
     stop_args = ["--stop-time", str(stop)] if stop else []
-    wall, memory, _ = timed_process(orchestrator("run", name, "--out", str(run_dir), "--quiet", "--no-plots",
-                                                 *stop_args))
+    wall, least, memory = median_process(orchestrator("run", name, "--out", str(run_dir), "--quiet", "--no-plots",
+                                                      *stop_args, *extra), REPEATS)
     summary = json.loads((run_dir / "summary.json").read_text())
     mono_wall, _, _ = timed_process(orchestrator("run", name, "--monolithic", "--out", str(out / f"{name}_mono"),
                                                  "--quiet", "--no-plots", *stop_args))
     scenario = load_scenario(REPO / "scenarios" / f"{name}.csv")
+    steps = {k: float(v) for k, v in summary["steps_s"].items()}
     simulated = summary["simulated_time_s"]
-    in_process = run_in_process(fish_system(), scenario, simulated)
+    in_process = run_in_process(fish_system(), scenario, simulated, steps)
     sim = summary["simulation_time_s"]
-    return {"scenario": name, "simulated_s": simulated, "process_wall_s": wall,
+    return {"scenario": label or name, "steps_s": steps, "simulated_s": simulated, "process_wall_s": wall,
+            "process_wall_least_s": least,
             "real_time_factor_process": simulated / wall, "load_s": summary["load_time_s"],
             "simulation_s": sim, "real_time_factor_simulation": simulated / sim,
             "do_steps_per_s": summary["do_step_calls"] / sim, "time_per_fmu_s": summary["time_per_instance_s"],
             "master_s": summary["master_time_s"], "peak_memory_mb": memory,
             "monolithic_process_wall_s": mono_wall, "monolithic_over_cosim": mono_wall / wall,
             "in_process_no_fmi_s": in_process, "cosim_over_in_process": sim / in_process}
+
+
+def kernel_modes(stop: float | None, out: Path) -> list[dict]:
+    """The trajectory as a fresh process with the kernels compiled ahead of time, by numba
+    at load (its cache warmed by a first run) and as plain Python (robofish.jit)."""
+    stop_args = ["--stop-time", str(stop)] if stop else []
+    rows = []
+    for mode, env in KERNEL_MODES.items():
+        args = orchestrator("run", "trajectory", "--out", str(out / f"mode_{mode}"), "--quiet", "--no-plots",
+                            *stop_args)
+        with _environment(env):
+            timed_process(args)                           # warms numba's cache; the others alike
+            wall, least, memory = median_process(args, REPEATS)
+        summary = json.loads((out / f"mode_{mode}" / "summary.json").read_text())
+        rows.append({"mode": mode, "process_wall_s": wall, "process_wall_least_s": least,
+                     "load_s": summary["load_time_s"], "simulation_s": summary["simulation_time_s"],
+                     "peak_memory_mb": memory})
+    return rows
+
+
+class _environment:
+    """Environment variables set for the block (child processes inherit them)."""
+
+    def __init__(self, values: dict[str, str]) -> None:
+        self.values, self.saved = values, {}
+
+    def __enter__(self) -> None:
+        self.saved = {k: os.environ.get(k) for k in self.values}
+        os.environ.update(self.values)
+
+    def __exit__(self, *exc) -> None:
+        for key, value in self.saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def profile_trajectory(stop: float | None) -> str:
@@ -121,17 +170,27 @@ def machine() -> dict:
 
 def markdown(results: dict) -> str:
     rows = results["scenarios"]
-    head = ("| scenario | simulated [s] | process wall [s] | RTF (process) | load [s] | RTF (simulation) | "
+    head = ("| scenario | simulated [s] | process wall [s] (least) | RTF (process) | load [s] | RTF (simulation) | "
             "doStep/s | propulsion [s] | body [s] | controller [s] | current [s] | master [s] | peak MB | "
             "monolithic / co-sim | co-sim / no-FMI loop |")
     lines = [head, "|" + " --- |" * (head.count("|") - 1)]
     for r in rows:
         t = r["time_per_fmu_s"]
-        lines.append(f"| {r['scenario']} | {r['simulated_s']:g} | {r['process_wall_s']:.2f} | "
-                     f"{r['real_time_factor_process']:.1f} | {r['load_s']:.2f} | {r['real_time_factor_simulation']:.1f} | "
-                     f"{r['do_steps_per_s']:.0f} | {t['propulsion']:.2f} | {t['body']:.2f} | {t['controller']:.2f} | "
-                     f"{t['current']:.2f} | {r['master_s']:.2f} | {r['peak_memory_mb']:.0f} | "
-                     f"{r['monolithic_over_cosim']:.2f} | {r['cosim_over_in_process']:.2f} |")
+        lines.append(f"| {r['scenario']} | {r['simulated_s']:g} | {r['process_wall_s']:.2f} "
+                     f"({r['process_wall_least_s']:.2f}) | {r['real_time_factor_process']:.1f} | {r['load_s']:.2f} | "
+                     f"{r['real_time_factor_simulation']:.1f} | {r['do_steps_per_s']:.0f} | {t['propulsion']:.2f} | "
+                     f"{t['body']:.2f} | {t['controller']:.2f} | {t['current']:.2f} | {r['master_s']:.2f} | "
+                     f"{r['peak_memory_mb']:.0f} | {r['monolithic_over_cosim']:.2f} | "
+                     f"{r['cosim_over_in_process']:.2f} |")
+    return "\n".join(lines)
+
+
+def modes_markdown(rows: list[dict]) -> str:
+    lines = ["| kernels | process wall [s] (least) | load [s] | simulation [s] | peak MB |",
+             "| --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(f"| {r['mode']} | {r['process_wall_s']:.2f} ({r['process_wall_least_s']:.2f}) | "
+                     f"{r['load_s']:.2f} | {r['simulation_s']:.2f} | {r['peak_memory_mb']:.0f} |")
     return "\n".join(lines)
 
 
@@ -144,6 +203,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="robofish_bench_") as tmp:
         out = Path(tmp)
         rows = [bench_scenario(name, stop, out) for name in SCENARIOS]
+        rows.append(bench_scenario("trajectory", stop, out, TRAJECTORY_AT_100_HZ, "trajectory at 100 Hz"))
+        modes = kernel_modes(stop, out)
         long_run = None
         if not args.quick:
             wall, memory, _ = timed_process(orchestrator("run", "forward", "--stop-time", "3600", "--out",
@@ -151,11 +212,12 @@ def main() -> None:
             long_run = {"simulated_s": 3600.0, "process_wall_s": wall, "peak_memory_mb": memory}
     profile = profile_trajectory(stop)
     ecos = ecospy_comparison(stop or 60.0)
-    results = {"machine": machine(), "quick": args.quick, "scenarios": rows, "long_run_3600_s": long_run,
-               "ecospy": ecos, "date": time.strftime("%Y-%m-%d %H:%M:%S")}
+    results = {"machine": machine(), "quick": args.quick, "scenarios": rows, "kernel_modes": modes,
+               "long_run_3600_s": long_run, "ecospy": ecos, "date": time.strftime("%Y-%m-%d %H:%M:%S")}
     (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     table = markdown(results)
     print(table)
+    print(modes_markdown(modes))
     if long_run:
         print(f"3600 s forward run: {long_run['process_wall_s']:.1f} s, peak {long_run['peak_memory_mb']:.0f} MB")
     print(ecospy_line(ecos))
@@ -168,6 +230,38 @@ def ecospy_line(ecos: dict) -> str:
             f"(ecospy / orchestrator = {ecos['ecospy_over_orchestrator']:.2f}).")
 
 
+# The targets of the performance issue as measured by this benchmark before the compiled
+# kernels (docs/performance.md of 2026-12-13 20:18, same machine): history, not recomputed.
+BEFORE = {"trajectory_rtf": "17.8 (25.3 s)", "cosim_over_no_fmi": "1.09-1.21", "load_s": "0.07",
+          "long_run_mb": "240"}
+
+
+def targets(results: dict) -> str:
+    """The issue's four targets, before and now."""
+    by_name = {r["scenario"]: r for r in results["scenarios"]}
+    trajectory = by_name["trajectory"]
+    ratios = [r["cosim_over_in_process"] for r in results["scenarios"]]
+    long_run = results["long_run_3600_s"]
+    rtf = trajectory["real_time_factor_process"]
+    best = trajectory["simulated_s"] / trajectory["process_wall_least_s"]
+    rows = [
+        ("trajectory RTF, whole process (>= 150)", BEFORE["trajectory_rtf"],
+         f"{rtf:.0f} median ({trajectory['process_wall_s']:.2f} s), {best:.0f} best of {REPEATS} "
+         f"({trajectory['process_wall_least_s']:.2f} s)", "met" if rtf >= 150 else "not met"),
+        ("co-sim / in-process loop without FMI (<= 2)", BEFORE["cosim_over_no_fmi"],
+         f"{min(ratios):.2f}-{max(ratios):.2f}", "met" if max(ratios) <= 2.0 else "not met"),
+        ("FMU loading and initialisation (< 1.5 s)", BEFORE["load_s"],
+         f"{max(r['load_s'] for r in results['scenarios']):.2f}",
+         "met" if max(r["load_s"] for r in results["scenarios"]) < 1.5 else "not met"),
+        ("3600 s run peak memory (< 300 MB)", BEFORE["long_run_mb"],
+         f"{long_run['peak_memory_mb']:.0f}" if long_run else "skipped (--quick)",
+         ("met" if long_run["peak_memory_mb"] < 300 else "not met") if long_run else "-"),
+    ]
+    lines = ["| target | before | now | |", "| --- | --- | --- | --- |"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    return "\n".join(lines)
+
+
 def write_doc(results: dict, table: str, profile: str) -> None:
     m = results["machine"]
     long_run = results["long_run_3600_s"]
@@ -176,7 +270,14 @@ def write_doc(results: dict, table: str, profile: str) -> None:
 
 Generated by `python benchmarks/run.py{' --quick' if results['quick'] else ''}` on {results['date']}; do not edit by
 hand. Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']} ({m['platform']}). The machine is
-shared: compare the ratios within this table rather than absolute numbers across runs.
+shared and its speed drifts by tens of per cent within an hour: every process time is the median of
+{REPEATS} runs (the least in brackets), and ratios within this page compare like with like.
+
+## Targets
+
+{targets(results)}
+
+## The scenarios
 
 {table}
 
@@ -186,12 +287,20 @@ initialising the four FMUs; *propulsion ... current* the time in each FMU's set,
 the rest of the stepping loop; *peak MB* the process's peak resident memory; *monolithic / co-sim* the
 `--monolithic` solve_ivp reference's process wall time over the co-simulation's; *co-sim / no-FMI loop*
 the co-simulation's stepping time over the same FMU classes stepped in process without FMI
-(`benchmarks/inprocess.py`): the FMI overhead.
+(`benchmarks/inprocess.py`): the FMI overhead. *trajectory at 100 Hz* is the trajectory with body and
+propulsion at 0.01 s instead of its scenario's 0.02 s and 0.1 s.
 
 {'3600 s forward run: ' + f"{long_run['process_wall_s']:.1f} s, peak memory {long_run['peak_memory_mb']:.0f} MB." if long_run else 'The 3600 s memory run is skipped with --quick.'}
 
 {ecospy_line(results['ecospy'])} Both hosts spend their time in the same Python FMUs
 (pythonfmu runs the model in the host's interpreter); the master's own share is small in both.
+
+## The compiled kernels earn their start-up
+
+The trajectory with the physics kernels (robofish.jit) compiled ahead of time by `python build.py`
+(the default), compiled by numba when the FMUs load (its on-disk cache warm), and as plain Python:
+
+{modes_markdown(results['kernel_modes'])}
 
 ## What was changed, and what each change gained (measured while developing)
 
@@ -201,6 +310,13 @@ the co-simulation's stepping time over the same FMU classes stepped in process w
 | body derivative, drag strips, servo, gait commands and tail kinematics in plain floats instead of numpy on 3- to 18-element arrays | body 70 us, tail state 43 us, servo derivative 18 us | 25 us, 7.5 us, 8 us |
 | coarser internal RK4 sub-steps, propulsion 5 ms (from 2 ms) and body 10 ms (from 5 ms): tried and dropped. The forward run kept its error against the monolithic reference (20 s: position 5.9e-4 m either way), but in the zig-zag either change moved a reversal by one controller sample at 45 s, after which the run leaves the reference | 2.11 s for 20 s of forward | 1.25 s (not kept) |
 | master: one batched fmi2SetReal, fmi2DoStep, fmi2GetReal per FMU step on preallocated ctypes buffers, results in a preallocated array | | master time is a few % of the run |
+| the FMUs' steps as compiled kernels (numba, nopython, no fastmath), one call per step with in-place RK4 stages and the model constants packed in one array; in the trajectory run | body 215 us, propulsion 262 us a step (FMI included) | 37 us, 48 us |
+| kernels compiled ahead of time (numba.pycc) into the FMUs instead of by numba at load | numba import and start 1.0 s, 280 MB | 0.2 s, 138 MB |
+| pythonfmu's get_real/set_real loops replaced by one attribute fetch; output check folded into publishing; no np.errstate per step | body do_step 28.6 us | 19 us |
+| fmpy's Python wrappers of fmi2SetReal/DoStep/GetReal bypassed (the status is checked in the master) | | about 2 us a call less |
+| FMU validation (fmpy, 0.7 s an FMU) only after a build, the SSP rewritten only when stale, scipy imported only for `--monolithic` | 4.2 s before the first step | 0.2 s |
+| results.csv written by Arrow's CSV writer (lossless shortest numbers) instead of pandas' to_csv | 0.42 s for 4500 rows of 62 columns | 0.05 s |
+| the trajectory scenario's own steps: body with the controller at 0.02 s, propulsion at 0.1 s, the tail held straight; position error against the monolithic reference 7.7e-5 m (1.2e-5 m at 0.02 s for both), yaw 0.006 deg | 117 000 doSteps, 6.6 s simulation | 54 000, 2.8 s |
 
 ## Profile of the trajectory run (top 25 by own time; full profile in benchmarks/trajectory.prof)
 

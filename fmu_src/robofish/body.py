@@ -22,7 +22,7 @@ from .added_mass import added_mass, added_mass_coriolis
 from .current import body_current
 from .damping import DragModel, drag_force, drag_model
 from .integrators import rk4_stage, rk4_update
-from .jit import entry, kernel
+from .jit import array, entry, kernel
 from .kinematics import (cross, euler_from_entries, euler_from_rotation, quaternion_from_euler, quaternion_rate,
                          quaternion_rotation, rotation_entries, to_body)
 from .parameters import Fish, Water
@@ -105,7 +105,7 @@ def normalized(x: np.ndarray) -> np.ndarray:
 
 def normalize(x: np.ndarray) -> np.ndarray:
     """The state with its quaternion projected back to unit length."""
-    return normalized(np.ascontiguousarray(x, dtype=float))
+    return normalized(array(x))
 
 
 @entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, i8, f8[::1])")
@@ -151,7 +151,7 @@ class BodyModel:
 
     def derivative(self, x: np.ndarray, tau: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
         """x_dot for state x, body force tau [N, N m] and NED current [m/s]."""
-        return body_derivative(_vector(x), _vector(tau), _vector(current_ned), self.constants)
+        return body_derivative(array(x), array(tau), array(current_ned), self.constants)
 
     def kinetic_energy(self, nu: np.ndarray) -> float:
         """1/2 nu^T (M_RB + M_A) nu [J], conserved by the Coriolis terms."""
@@ -167,11 +167,6 @@ def body_model(fish: Fish, water: Water) -> BodyModel:
                      m_total=rigid_body_mass(fish.mass, inertia) + m_added, drag=drag_model(fish, water),
                      weight=fish.mass * water.gravity,
                      buoyancy=water.water_density * water.gravity * fish.volume)
-
-
-def _vector(values) -> np.ndarray:
-    """A contiguous float array, as the compiled kernels take them."""
-    return np.ascontiguousarray(values, dtype=float)
 
 
 def initial_state(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body import BodyModel
-from .jit import entry
+from .jit import array, entry
 from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
@@ -119,7 +119,8 @@ class Controller:
                undulation_angle: float, bias: float, eta_ref: np.ndarray) -> ControlOutput:
         """Commands at time t [s] for a sample period dt [s]."""
         s = self.settings
-        yaw = self._heading(eta[5], frequency, dt)
+        eta, nu, eta_ref = array(eta), array(nu), array(eta_ref)
+        yaw = self._heading(float(eta[5]), frequency, dt)
         error = tracking_error(eta_ref, eta)
         heading_error = wrap_angle(eta_ref[5] - yaw)
         tau = np.zeros(6)

@@ -14,7 +14,7 @@ import numpy as np
 from .body import body_advance, body_output_values
 from .controller import ControllerSettings, ControlOutput
 from .current import current_velocity
-from .jit import entry
+from .jit import array, entry
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
 from .propulsor import Propulsor, propulsion_advance, propulsion_output_values
 
@@ -87,7 +87,7 @@ CURRENT_OUTPUTS = [("current_north", "current velocity, north [m/s]"),
 
 def body_outputs(x: np.ndarray, current_ned: np.ndarray) -> list[float]:
     """BODY_OUTPUTS of body state x in a current [SI]."""
-    return body_output_values(x, current_ned).tolist()
+    return body_output_values(array(x), array(current_ned)).tolist()
 
 
 def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, mean_force: np.ndarray | None = None
@@ -96,7 +96,7 @@ def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, mean_f
     `mean_force` is the force averaged over the last step (the instantaneous one if None)."""
     if mean_force is None:
         mean_force = model.tail_state(z, nu_r).force
-    return propulsion_output_values(z, nu_r, mean_force, model.constants).tolist()
+    return propulsion_output_values(array(z), array(nu_r), array(mean_force), model.constants).tolist()
 
 
 @entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8[::1], f8, i8, f8[::1])")

@@ -28,6 +28,8 @@ import os
 from pathlib import Path
 from typing import Callable, TypeVar
 
+import numpy as np
+
 F = TypeVar("F", bound=Callable)
 PACKAGE = Path(__file__).parent
 ENTRIES: dict[str, tuple[Callable, str]] = {}   # name -> (Python function, numba signature)
@@ -124,8 +126,15 @@ def kernel(fn: F) -> F:
 def entry(signature: str) -> Callable[[F], F]:
     """Mark a kernel that Python calls, with its numba signature (e.g.
     "f8[::1](f8[::1], f8)"): the compiled module's function in mode "aot", else `kernel`.
-    Arrays passed to it must be contiguous float64 (the signature's f8[::1])."""
+    Arrays passed to it must be contiguous float64 (the signature's f8[::1]): the
+    compiled module does not check, and reads a strided view wrongly. Callers outside
+    the FMUs' hot path pass their arrays through `array`."""
     def mark(fn: F) -> F:
         ENTRIES[fn.__name__] = (fn, signature)
         return getattr(AOT, fn.__name__) if AOT is not None else kernel(fn)
     return mark
+
+
+def array(values) -> np.ndarray:
+    """`values` as a contiguous float64 array, as the entries take them (no copy if it is one)."""
+    return np.ascontiguousarray(values, dtype=np.float64)

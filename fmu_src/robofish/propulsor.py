@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .integrators import rk4_stage, rk4_update
-from .jit import entry, kernel
+from .jit import array, entry, kernel
 from .lighthill import reactive_force, virtual_mass
 from .parameters import Fish, Gait, Servo, Thrust, Water
 from .servo import clip_rate_into, joint_acceleration, servo_constants
@@ -183,16 +183,16 @@ class Propulsor:
 
     def derivative(self, z: np.ndarray, frequency: float, undulation_angle: float, bias: float) -> np.ndarray:
         """z_dot for commanded frequency [Hz], undulation angle [rad] and bias [rad]."""
-        return propulsion_derivative(np.ascontiguousarray(z, dtype=float), float(frequency),
+        return propulsion_derivative(array(z), float(frequency),
                                      self.shape.scale_for(undulation_angle), float(bias), self.constants)
 
     def project(self, z: np.ndarray) -> np.ndarray:
         """State with the joint rates clipped to the servo rate limit (after a step)."""
-        return clipped_rates(np.ascontiguousarray(z, dtype=float), self.joints, self.servo.servo_max_rate)
+        return clipped_rates(array(z), self.joints, self.servo.servo_max_rate)
 
     def tail_state(self, z: np.ndarray, nu_r: np.ndarray) -> TailState:
         """Force and tail motion for state z and body velocity relative to the water."""
-        fx, fy, fn, x, y, vx, vy, fin_angle = tail_state_values(z, nu_r, self.constants)
+        fx, fy, fn, x, y, vx, vy, fin_angle = tail_state_values(array(z), array(nu_r), self.constants)
         return TailState(np.array([fx, fy, 0.0, 0.0, 0.0, fn]), (x, y), (vx, vy), fin_angle)
 
 
