@@ -28,8 +28,6 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
-
 from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
 from .errors import UserError
 from .master import RunOptions
@@ -119,6 +117,7 @@ def command_verify(args: argparse.Namespace) -> int:
         scenario = load_scenario(find_scenario(name, SCENARIO_DIR))
         tables.append(study(fish_system(), scenario, fmu_dir, options,
                             log=(lambda line: None) if args.quiet else print))
+    import pandas as pd
     table = pd.concat(tables, ignore_index=True)
     csv_path, md_path = write_tables(table, out_dir)
     print(markdown(table))

@@ -21,6 +21,7 @@ one place and always ends with terminate and freeInstance, also on an error.
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import shutil
 import signal
@@ -30,10 +31,9 @@ import time
 from time import perf_counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-import pandas as pd
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
@@ -44,6 +44,9 @@ from .errors import RunError, UserError, suggest
 from .scenario import COUPLINGS, Scenario, Series, Value
 from .system import System
 from .units import convert
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 STEP_TOLERANCE = 1e-9
 FMI_WARNING = 1          # fmi2Status: 0 ok, 1 warning, 2 discard, 3 error, 4 fatal
@@ -62,9 +65,11 @@ class RunOptions:
 
 @dataclass
 class RunResult:
-    """What a run produced: the results table (up to the last good step), its status
-    ('ok', 'failed' or 'interrupted'), the error if any, and timings."""
-    frame: pd.DataFrame
+    """What a run produced: the results (up to the last good step) as `columns`, name ->
+    array, time first, and as the pandas table `frame` (built when first asked: the CLI's
+    run path never imports pandas, 0.5 s), its status ('ok', 'failed' or 'interrupted'),
+    the error if any, and timings."""
+    columns: dict[str, np.ndarray]
     units: dict[str, str]
     status: str
     error: str | None
@@ -77,6 +82,12 @@ class RunResult:
     do_steps: int
     parameters: dict[str, float]
     instance_time_s: dict[str, float] = field(default_factory=dict)   # set + doStep + get per FMU
+
+    @functools.cached_property
+    def frame(self) -> pd.DataFrame:
+        """The results as a pandas DataFrame (same columns)."""
+        import pandas as pd
+        return pd.DataFrame(self.columns)
 
 
 @dataclass
@@ -419,10 +430,9 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             shutil.rmtree(unzip, ignore_errors=True)
     if status == "failed" and rows == 0:
         raise RunError(error)
-    frame = pd.DataFrame(data[:rows], columns=columns)
-    frame.insert(0, "time", row_ticks[:rows] * base)
+    table = {"time": row_ticks[:rows] * base, **{name: data[:rows, i] for i, name in enumerate(columns)}}
     parameters = {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
-    return RunResult(frame=frame, units=units, status=status, error=error, steps=steps, base_step=base,
+    return RunResult(columns=table, units=units, status=status, error=error, steps=steps, base_step=base,
                      coupling=coupling, stop_time=stop_time, load_time_s=sim_start - load_start,
                      simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=parameters,
                      instance_time_s={i.name: i.busy for i in instance_list})

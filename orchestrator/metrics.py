@@ -1,5 +1,5 @@
 """Metrics of a run, computed from its results table alone (so they work on results
-from any tool that writes the same columns). SI units unless a key says `_deg`.
+from any tool that writes the same columns; a table is a DataFrame or a dict of arrays). SI units unless a key says `_deg`.
 
 Manoeuvre definitions follow IMO MSC.137(76) with the tail bias as the rudder:
 advance is the distance along the original course from the execute point to where
@@ -10,9 +10,11 @@ beyond the threshold after each bias reversal.
 from __future__ import annotations
 
 import math
+from typing import Any, Mapping
 
 import numpy as np
-import pandas as pd
+
+Table = Mapping[str, Any]     # column name -> values: a dict of arrays or a pandas DataFrame
 
 YAW = "body.psi"
 HEADING = "controller.heading"
@@ -20,22 +22,32 @@ BIAS = "controller.tail_bias"
 FREQUENCY = "controller.tail_frequency"
 
 
-def unwrapped_yaw(frame: pd.DataFrame) -> np.ndarray:
+def column(table: Table, name: str) -> np.ndarray:
+    """One column of a results table as a float array (KeyError if it has none)."""
+    return np.asarray(table[name], dtype=float)
+
+
+def columns(table: Table, *names: str) -> np.ndarray:
+    """Several columns side by side, one row per sample."""
+    return np.column_stack([column(table, n) for n in names])
+
+
+def unwrapped_yaw(frame: Table) -> np.ndarray:
     """Continuous yaw [rad] from the wrapped body.psi column."""
-    return np.unwrap(frame[YAW].to_numpy())
+    return np.unwrap(column(frame, YAW))
 
 
-def heading(frame: pd.DataFrame) -> np.ndarray:
+def heading(frame: Table) -> np.ndarray:
     """Course heading [rad]: the controller's tail-beat-averaged yaw when the results have
     it, else the unwrapped yaw (the yaw's recoil oscillation is no change of course)."""
-    return frame[HEADING].to_numpy() if HEADING in frame else unwrapped_yaw(frame)
+    return column(frame, HEADING) if HEADING in frame else unwrapped_yaw(frame)
 
 
-def whole_cycles_window(frame: pd.DataFrame, fraction: float = 0.5) -> np.ndarray:
+def whole_cycles_window(frame: Table, fraction: float = 0.5) -> np.ndarray:
     """Boolean mask of the last whole tail-beat cycles within the final `fraction` of the run
     (the start-up transient excluded)."""
-    t = frame["time"].to_numpy()
-    f = float(frame[FREQUENCY].iloc[-1]) if FREQUENCY in frame else 0.0
+    t = column(frame, "time")
+    f = float(column(frame, FREQUENCY)[-1]) if FREQUENCY in frame else 0.0
     start = t[-1] - fraction * (t[-1] - t[0])
     if f > 0.0:
         cycles = math.floor((t[-1] - start) * f + 1e-9)
@@ -44,30 +56,30 @@ def whole_cycles_window(frame: pd.DataFrame, fraction: float = 0.5) -> np.ndarra
     return t >= start - 1e-9
 
 
-def forward(frame: pd.DataFrame) -> dict:
+def forward(frame: Table) -> dict:
     """Cycle-averaged surge speed and the Strouhal number of the cruise."""
     window = whole_cycles_window(frame)
-    u = float(frame["body.u"][window].mean())
-    f = float(frame[FREQUENCY].iloc[-1])
-    tip = frame["propulsion.tip_y"][window]
+    u = float(column(frame, "body.u")[window].mean())
+    f = float(column(frame, FREQUENCY)[-1])
+    tip = column(frame, "propulsion.tip_y")[window]
     amplitude = float(tip.max() - tip.min())
     return {"mean_surge_speed_m_s": u, "tail_beat_frequency_hz": f,
             "tail_amplitude_peak_to_peak_m": amplitude,
             "strouhal_number": f * amplitude / u if u > 0 else float("nan")}
 
 
-def drift(frame: pd.DataFrame) -> dict:
+def drift(frame: Table) -> dict:
     """Mean ground velocity in NED over whole cycles after the transient."""
     window = whole_cycles_window(frame)
-    t = frame["time"][window].to_numpy()
-    pos = frame[["body.x", "body.y", "body.z"]][window].to_numpy()
+    t = column(frame, "time")[window]
+    pos = columns(frame, "body.x", "body.y", "body.z")[window]
     velocity = (pos[-1] - pos[0]) / (t[-1] - t[0])
     return {"mean_ground_velocity_ned_m_s": [float(v) for v in velocity]}
 
 
-def _maneuver_start(frame: pd.DataFrame) -> int:
+def _maneuver_start(frame: Table) -> int:
     """Row index where the bias first leaves zero (the execute point)."""
-    active = np.flatnonzero(np.abs(frame[BIAS].to_numpy()) > 1e-12)
+    active = np.flatnonzero(np.abs(column(frame, BIAS)) > 1e-12)
     if len(active) == 0:
         raise ValueError("the run has no manoeuvre: controller.tail_bias stays zero")
     return int(active[0])
@@ -82,12 +94,12 @@ def fit_circle(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     return float(cx), float(cy), float(math.sqrt(c[2] + cx * cx + cy * cy))
 
 
-def turning(frame: pd.DataFrame) -> dict:
+def turning(frame: Table) -> dict:
     """Advance, transfer, tactical diameter and steady turning radius [m]."""
     i0 = _maneuver_start(frame)
     yaw = heading(frame)
     change = np.abs(yaw - yaw[i0])
-    x, y = frame["body.x"].to_numpy(), frame["body.y"].to_numpy()
+    x, y = column(frame, "body.x"), column(frame, "body.y")
     course = yaw[i0]
     along = (x - x[i0]) * math.cos(course) + (y - y[i0]) * math.sin(course)
     across = np.abs(-(x - x[i0]) * math.sin(course) + (y - y[i0]) * math.cos(course))
@@ -108,13 +120,13 @@ def turning(frame: pd.DataFrame) -> dict:
             "heading_change_deg": float(math.degrees(change[-1]))}
 
 
-def zigzag(frame: pd.DataFrame) -> dict:
+def zigzag(frame: Table) -> dict:
     """First and second overshoot angles [deg] and the zig-zag period [s]."""
     i0 = _maneuver_start(frame)
     yaw = np.degrees(heading(frame))
     change = yaw - yaw[i0]
-    bias = np.sign(frame[BIAS].to_numpy())
-    t = frame["time"].to_numpy()
+    bias = np.sign(column(frame, BIAS))
+    t = column(frame, "time")
     flips = i0 + np.flatnonzero(np.diff(bias[i0:]) != 0) + 1
     if len(flips) < 3:
         raise ValueError(f"the zig-zag reversed its bias {len(flips)} times; 3 are needed (run longer)")
@@ -128,10 +140,10 @@ def zigzag(frame: pd.DataFrame) -> dict:
             "bias_reversals": int(len(flips)), "threshold_crossings": crossings}
 
 
-def trajectory(frame: pd.DataFrame) -> dict:
+def trajectory(frame: Table) -> dict:
     """RMS and final position error [m], final attitude error [deg] of the tracking run."""
-    pos = frame[["controller.e_x", "controller.e_y", "controller.e_z"]].to_numpy()
-    att = frame[["controller.e_phi", "controller.e_theta", "controller.e_psi"]].to_numpy()
+    pos = columns(frame, "controller.e_x", "controller.e_y", "controller.e_z")
+    att = columns(frame, "controller.e_phi", "controller.e_theta", "controller.e_psi")
     distance = np.linalg.norm(pos, axis=1)
     return {"rms_position_error_m": float(np.sqrt(np.mean(distance ** 2))),
             "final_position_error_m": float(distance[-1]),
@@ -143,7 +155,7 @@ METRIC_FUNCTIONS = {"forward": forward, "drift": drift, "turning": turning, "zig
                     "trajectory": trajectory}
 
 
-def compute(frame: pd.DataFrame, names) -> dict:
+def compute(frame: Table, names) -> dict:
     """The metrics `names` of a results table; a metric that cannot be computed says why."""
     out = {}
     for name in names:

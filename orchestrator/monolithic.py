@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
-import pandas as pd
 from scipy.integrate import solve_ivp
 
 from robofish import interface
@@ -189,9 +188,9 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
         status, error = "failed", str(failure)
     except KeyboardInterrupt:
         status, error = "interrupted", "interrupted by the user (Ctrl-C)"
-    frame = pd.DataFrame(rows, columns=columns)
-    frame.insert(0, "time", np.array(times) * base)
+    data = np.array(rows, dtype=float).reshape(len(rows), len(columns))
+    table = {"time": np.array(times) * base, **{name: data[:, i] for i, name in enumerate(columns)}}
     parameters = {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
-    return RunResult(frame=frame, units=units, status=status, error=error, steps=steps, base_step=base,
+    return RunResult(columns=table, units=units, status=status, error=error, steps=steps, base_step=base,
                      coupling="monolithic", stop_time=stop_time, load_time_s=0.0,
                      simulation_time_s=time.perf_counter() - start, do_steps=0, parameters=parameters)

@@ -9,10 +9,15 @@ import platform
 import re
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Mapping
 
-import pandas as pd
+import numpy as np
 
 from .errors import UserError
+
+if TYPE_CHECKING:
+    import pandas as pd
+    import pyarrow
 
 HEADER = re.compile(r"^(.*?)\s*\[([^\[\]]*)\]\s*$")
 
@@ -36,26 +41,39 @@ def atomic_write(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-def write_results(out_dir: Path, frame: pd.DataFrame, units: dict[str, str]) -> Path:
-    """results.csv with headers 'name [unit]', every number in its shortest form that reads
-    back exactly, NaN as an empty field. Written by Arrow's CSV writer: ten times faster
-    than pandas' (0.05 s against 0.42 s for 4500 rows of 62 columns)."""
+def write_results(out_dir: Path, table: Mapping[str, Any], units: dict[str, str]) -> Path:
+    """results.csv from `table` (column name -> values: a dict of arrays or a DataFrame),
+    headers 'name [unit]', every number in its shortest form that reads back exactly, NaN
+    as an empty field. Written by Arrow's CSV writer: ten times faster than pandas'
+    (0.05 s against 0.42 s for 4500 rows of 62 columns)."""
     import pyarrow
     import pyarrow.csv
     path = Path(out_dir) / "results.csv"
-    header = ",".join(f"{c} [{units.get(c, '1')}]" for c in frame.columns) + "\n"
-    table = pyarrow.Table.from_pandas(frame, preserve_index=False)
+    names = list(table)
+    header = ",".join(f"{c} [{units.get(c, '1')}]" for c in names) + "\n"
+    data = pyarrow.Table.from_arrays([_arrow_column(table[c]) for c in names], names=[f"c{i}" for i in range(len(names))])
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as out:
             out.write(header.encode())
-            pyarrow.csv.write_csv(table, out, pyarrow.csv.WriteOptions(include_header=False))
+            pyarrow.csv.write_csv(data, out, pyarrow.csv.WriteOptions(include_header=False))
     atomic_write(path, write)
     return path
 
 
+def _arrow_column(values) -> pyarrow.Array:
+    """A float column as an Arrow array, NaN as null (built from its buffers: pyarrow.array
+    would import pandas, 0.5 s, to check whether the values are a pandas object)."""
+    import pyarrow
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    valid = np.packbits(~np.isnan(values), bitorder="little")
+    return pyarrow.Array.from_buffers(pyarrow.float64(), len(values), [pyarrow.py_buffer(valid),
+                                                                       pyarrow.py_buffer(values)])
+
+
 def read_results(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
     """A results.csv as (frame with bare names, name -> unit)."""
+    import pandas as pd
     path = Path(path)
     if path.is_dir():
         path = path / "results.csv"

@@ -34,9 +34,9 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
     except RunError as error:
         write_summary(out_dir, {"status": "failed", "error": str(error), **base})
         raise
-    write_results(out_dir, result.frame, result.units)
+    write_results(out_dir, result.columns, result.units)
     wall = time.perf_counter() - start
-    simulated = float(result.frame["time"].iloc[-1])
+    simulated = float(result.columns["time"][-1])
     summary = {
         "status": result.status,
         "error": result.error,
@@ -57,7 +57,7 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
         "fish": fish_geometry(result.parameters),
         **base,
     }
-    summary.update(compute(result.frame, scenario.metrics) if result.status == "ok" else {})
+    summary.update(compute(result.columns, scenario.metrics) if result.status == "ok" else {})
     write_summary(out_dir, summary)
     if plots and result.status == "ok":
         from .plots import all_figures

@@ -172,9 +172,9 @@ def run_point(index: int, key: str, scenario_name: str, scenario_text: str, opti
                                  steps=options["steps"], parameters=parameters)
         result = simulate(fish_system(), scenario, _fmu_folder(fmus), run_options)
         row["status"], row["error"] = result.status, result.error
-        row["simulated_time_s"] = float(result.frame["time"].iloc[-1])
+        row["simulated_time_s"] = float(result.columns["time"][-1])
         if result.status == "ok":
-            for name, value in compute(result.frame, scenario.metrics).items():
+            for name, value in compute(result.columns, scenario.metrics).items():
                 if isinstance(value, (list, tuple)):
                     row.update({f"{name}_{i}": v for i, v in enumerate(value)})
                 else:
@@ -183,7 +183,7 @@ def run_point(index: int, key: str, scenario_name: str, scenario_text: str, opti
             from .rundir import write_results
             out = Path(keep) / f"{index:05d}"
             out.mkdir(parents=True, exist_ok=True)
-            write_results(out, result.frame, result.units)
+            write_results(out, result.columns, result.units)
     except Exception as error:        # a failing point is a row, never the end of the sweep
         row["error"] = f"{type(error).__name__}: {error}"
     row["wall_time_s"] = time.perf_counter() - start

@@ -122,7 +122,6 @@ class Controller:
         eta, nu, eta_ref = array(eta), array(nu), array(eta_ref)
         yaw = self._heading(float(eta[5]), frequency, dt)
         error = tracking_error(eta_ref, eta)
-        heading_error = wrap_angle(eta_ref[5] - yaw)
         tau = np.zeros(6)
         active = t >= s.maneuver_start_time - 1e-9
         if active and not self.started:
@@ -137,6 +136,7 @@ class Controller:
                 self.zigzag_sign = 1.0
             bias = self.zigzag_sign * s.zigzag_bias
         elif self.mode == 3:
+            heading_error = wrap_angle(float(eta_ref[5]) - yaw)
             self.heading_integral += heading_error * dt
             rate = (yaw - self.previous_heading) / dt if self.previous_heading is not None else 0.0
             command = s.heading_kp * heading_error + s.heading_ki * self.heading_integral - s.heading_kd * rate

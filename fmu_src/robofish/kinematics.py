@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .jit import entry, kernel
+from .jit import kernel
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -131,7 +131,7 @@ def to_body(rot, vector) -> tuple[float, float, float]:
     return r00 * vn + r10 * ve + r20 * vd, r01 * vn + r11 * ve + r21 * vd, r02 * vn + r12 * ve + r22 * vd
 
 
-@entry("f8(f8)")
+@kernel
 def wrap_angle(angle: float) -> float:
     """Angle mapped to [-pi, pi) [rad]."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
