@@ -77,7 +77,7 @@ def report(metrics: dict[str, dict], error_table: str, verify_note: str) -> str:
         "",
         "## The five experiments of section IV",
         "",
-        "| experiment | the paper | this model (co-simulation, default steps) |",
+        "| experiment | the paper | this model (co-simulation, each scenario's steps) |",
         "| --- | --- | --- |",
         *[f"| {a} | {b} | {c} |" for a, b, c in rows],
         "",
@@ -97,8 +97,9 @@ def report(metrics: dict[str, dict], error_table: str, verify_note: str) -> str:
         "",
         "## Co-simulation error against the monolithic reference",
         "",
-        "`orchestrator verify`: the FMUs through the fmpy master at the default communication steps "
-        "(current 0.1 s, propulsion 0.01 s, body 0.01 s) and at 1/2 and 1/4 of them, against the same "
+        "`orchestrator verify`: the FMUs through the fmpy master at each scenario's communication steps "
+        "(current 0.1 s, propulsion and body 0.01 s; the trajectory, its tail held straight, body 0.02 s "
+        "and propulsion 0.1 s) and at 1/2 and 1/4 of them, against the same "
         "scenario solved as one ODE by `solve_ivp` (DOP853, rtol 1e-9). The controller's 0.02 s sample "
         "time is part of the control law and is not scaled. `matched_until_s` is the time until the first "
         "switching mismatch of a switched law (the zig-zag; the whole run where none occurs); the orders "
@@ -123,7 +124,8 @@ def report(metrics: dict[str, dict], error_table: str, verify_note: str) -> str:
         "runs therefore hold the heading with the tail bias, as a robot fish would; the paper does not say "
         "how its fish keeps straight.",
         "- **Trajectory test**: the paper's controller is not given. Ours is a 6-DOF PID with integral "
-        "action and a restoring-force feed-forward, outputting generalized forces with the tail at rest; "
+        "action and a restoring-force feed-forward, outputting generalized forces with the tail held "
+        "straight and at rest; "
         "the attitude loop is faster than the position loop because in a current the hull's Munk moment "
         "is a negative yaw stiffness. The paper's 450 s do not divide into its 60 s periods; the last "
         "steady period here is 150 s.",
