@@ -73,10 +73,8 @@ def bench_scenario(name: str, stop: float | None, out: Path, extra: tuple[str, .
     summary = json.loads((run_dir / "summary.json").read_text())
     mono_wall, _, _ = timed_process(orchestrator("run", name, "--monolithic", "--out", str(out / f"{name}_mono"),
                                                  "--quiet", "--no-plots", *stop_args))
-    scenario = load_scenario(REPO / "scenarios" / f"{name}.csv")
     steps = {k: float(v) for k, v in summary["steps_s"].items()}
     simulated = summary["simulated_time_s"]
-    in_process = run_in_process(fish_system(), scenario, simulated, steps)
     sim = summary["simulation_time_s"]
     return {"scenario": label or name, "steps_s": steps, "simulated_s": simulated, "process_wall_s": wall,
             "process_wall_least_s": least,
@@ -85,7 +83,21 @@ def bench_scenario(name: str, stop: float | None, out: Path, extra: tuple[str, .
             "do_steps_per_s": summary["do_step_calls"] / sim, "time_per_fmu_s": summary["time_per_instance_s"],
             "master_s": summary["master_time_s"], "peak_memory_mb": memory,
             "monolithic_process_wall_s": mono_wall, "monolithic_over_cosim": mono_wall / wall,
-            "in_process_no_fmi_s": in_process, "cosim_over_in_process": sim / in_process}
+            **fmi_overhead(name, simulated, steps)}
+
+
+def fmi_overhead(name: str, simulated: float, steps: dict[str, float]) -> dict:
+    """The co-simulation's stepping time over the same FMU classes stepped without FMI, both
+    in this process one right after the other (the machine's speed drifts), the median of
+    REPEATS such pairs."""
+    scenario = load_scenario(REPO / "scenarios" / f"{name}.csv")
+    options = RunOptions(stop_time=simulated, steps=steps)
+    pairs = []
+    for _ in range(REPEATS):
+        cosim = simulate(fish_system(), scenario, DEFAULT_BUILD_DIR, options).simulation_time_s
+        pairs.append((cosim / run_in_process(fish_system(), scenario, simulated, steps), cosim))
+    ratio, cosim = sorted(pairs)[len(pairs) // 2]
+    return {"in_process_no_fmi_s": cosim / ratio, "cosim_over_in_process": ratio}
 
 
 def kernel_modes(stop: float | None, out: Path) -> list[dict]:
@@ -313,7 +325,8 @@ initialising the four FMUs; *propulsion ... current* the time in each FMU's set,
 the rest of the stepping loop; *peak MB* the process's peak resident memory; *monolithic / co-sim* the
 `--monolithic` solve_ivp reference's process wall time over the co-simulation's; *co-sim / no-FMI loop*
 the co-simulation's stepping time over the same FMU classes stepped in process without FMI
-(`benchmarks/inprocess.py`): the FMI overhead. *trajectory at 100 Hz* is the trajectory with body and
+(`benchmarks/inprocess.py`), both in the benchmark's process one right after the other, the median
+of {REPEATS} such pairs: the FMI overhead. *trajectory at 100 Hz* is the trajectory with body and
 propulsion at 0.01 s instead of its scenario's 0.02 s and 0.1 s. With the physics compiled, the FMI
 calls themselves (about 10 us an FMU step: ctypes, pythonfmu's C++ layer and the Python lists it
 builds) are a large share of a step: at 100 Hz, where the straight tail's step costs almost nothing,

@@ -58,7 +58,7 @@ class FishFmu(Fmi2Slave):
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.output, description=description))
         self.real_names = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
-        self.real_fetchers: dict[tuple[int, ...], Any] = {}
+        self.real_name_lists: dict[tuple[int, ...], tuple[str, ...]] = {}
 
     def parameter(self, name: str, start: float, description: str) -> None:
         """A fixed Real parameter (set before initialisation)."""
@@ -90,18 +90,19 @@ class FishFmu(Fmi2Slave):
 
     # --- fast variable access (pythonfmu's loops cost about 1 us a variable) --------------
     def get_real(self, vrs: list[int]) -> list[float]:
-        key = tuple(vrs)
-        fetch = self.real_fetchers.get(key)
-        if fetch is None:
-            fetch = self.real_fetchers[key] = _fetcher(tuple(self._real_name(vr) for vr in key))
-        return list(fetch(self))
+        return list(_fetcher(self._real_names_of(vrs))(self))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        try:
-            self.__dict__.update(zip(map(self.real_names.__getitem__, vrs), values))
-        except KeyError:
-            for vr in vrs:
-                self._real_name(vr)           # raises the TypeError for the first non-Real
+        self.__dict__.update(zip(self._real_names_of(vrs), values))
+
+    def _real_names_of(self, vrs: list[int]) -> tuple[str, ...]:
+        """Attribute names of the Real variables `vrs` (cached: a host asks for the same
+        lists every step); TypeError naming the first that is not Real."""
+        key = tuple(vrs)
+        names = self.real_name_lists.get(key)
+        if names is None:
+            names = self.real_name_lists[key] = tuple(self._real_name(vr) for vr in key)
+        return names
 
     def _real_name(self, vr: int) -> str:
         """Attribute name of the Real variable with value reference `vr`; TypeError else."""
