@@ -40,6 +40,7 @@ REPEATS = 3             # process runs per scenario: the median is reported, and
 # The trajectory with the tail and body at the 100 Hz of the other scenarios, for comparison
 # with its own scenario's steps (body 0.02 s, propulsion 0.1 s).
 TRAJECTORY_AT_100_HZ = ("--step", "body=0.01", "--step", "propulsion=0.01")
+HISTORY = HERE / "history.jsonl"     # one line per full run (benchmarks/run.py without --quick)
 KERNEL_MODES = {"aot": {}, "jit": {"ROBOFISH_AOT": "0"}, "python": {"ROBOFISH_JIT": "0"}}
 
 
@@ -171,6 +172,32 @@ def ecospy_comparison(stop: float) -> dict:
             "ecospy_over_orchestrator": theirs / ours}
 
 
+def history_line(results: dict) -> dict:
+    """The headline numbers of one full benchmark run, for benchmarks/history.jsonl."""
+    by_name = _by_name(results)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=REPO)
+    return {"date": results["date"], "commit": commit.stdout.strip(),
+            "python_loop_1e7_s": results["machine"]["python_loop_1e7_s"],
+            "trajectory_process_wall_s": by_name["trajectory"]["process_wall_s"],
+            "trajectory_rtf_process": by_name["trajectory"]["real_time_factor_process"],
+            "forward_process_wall_s": by_name["forward"]["process_wall_s"],
+            "cosim_over_no_fmi": [by_name[n]["cosim_over_in_process"] for n in SCENARIOS],
+            "long_run_peak_mb": results["long_run_3600_s"]["peak_memory_mb"]}
+
+
+def history_markdown() -> str:
+    """Every full run recorded in benchmarks/history.jsonl, oldest first."""
+    lines = ["| date | commit | Python loop probe [s] | trajectory process [s] | RTF | forward process [s] | "
+             "co-sim / no-FMI | 3600 s peak MB |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for row in map(json.loads, HISTORY.read_text().splitlines() if HISTORY.exists() else []):
+        probe = " / ".join(f"{t:.2f}" for t in row["python_loop_1e7_s"])
+        ratios = "-".join(f"{r:.2f}" for r in (min(row["cosim_over_no_fmi"]), max(row["cosim_over_no_fmi"])))
+        lines.append(f"| {row['date']} | {row['commit']} | {probe} | {row['trajectory_process_wall_s']:.2f} | "
+                     f"{row['trajectory_rtf_process']:.0f} | {row['forward_process_wall_s']:.2f} | {ratios} | "
+                     f"{row['long_run_peak_mb']:.0f} |")
+    return "\n".join(lines)
+
+
 def python_loop_s() -> float:
     """Seconds for 10^7 additions in a Python loop: a probe of the machine's speed at the
     moment, to compare runs taken at different times on a shared machine."""
@@ -243,6 +270,9 @@ def main() -> None:
     results = {"machine": {**machine(), "python_loop_1e7_s": [probe_before, python_loop_s()]}, "quick": args.quick, "scenarios": rows, "kernel_modes": modes,
                "long_run_3600_s": long_run, "ecospy": ecos, "date": time.strftime("%Y-%m-%d %H:%M:%S")}
     (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    if not args.quick:
+        with open(HISTORY, "a") as history:
+            history.write(json.dumps(history_line(results)) + "\n")
     table = markdown(results)
     print(table)
     print(modes_markdown(modes))
@@ -314,6 +344,13 @@ a Python loop, took {_probe(m)} s at the start and at the end of this benchmark.
 ## Targets
 
 {targets(results)}
+
+## Every full run so far
+
+The same benchmark on the same machine at different times (benchmarks/history.jsonl): the
+trajectory's process time follows the machine's speed of the moment far more than the code.
+
+{history_markdown()}
 
 ## The scenarios
 
