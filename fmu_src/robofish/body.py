@@ -19,12 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .added_mass import added_mass, added_mass_coriolis
-from .current import body_current
 from .damping import DragModel, drag_force, drag_model
 from .integrators import rk4_stage, rk4_update
 from .jit import array, entry, kernel
-from .kinematics import (cross, euler_from_entries, euler_from_rotation, quaternion_from_euler, quaternion_rate,
-                         quaternion_rotation, rotation_entries, to_body)
+from .kinematics import cross, euler_from_entries, quaternion_from_euler, quaternion_rate, rotation_entries, to_body
 from .parameters import Fish, Water
 from .restoring import restoring_force
 from .rigid_body import ellipsoid_inertia, rigid_body_coriolis, rigid_body_mass
@@ -192,10 +190,11 @@ def body_output_values(x, current_ned) -> np.ndarray:
 
 
 def eta_of(x: np.ndarray) -> np.ndarray:
-    """eta = [n, e, d, phi, theta, psi] [m, rad] of a body state."""
-    return np.concatenate((x[:3], euler_from_rotation(quaternion_rotation(x[3:7]))))
+    """eta = [n, e, d, phi, theta, psi] [m, rad] of a body state (`body_output_values`)."""
+    return body_output_values(array(x), np.zeros(3))[:6]
 
 
 def relative_velocity(x: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
-    """nu_r = nu - nu_c [m/s, rad/s] of a body state in a current."""
-    return x[7:] - body_current(quaternion_rotation(x[3:7]), current_ned)
+    """nu_r = nu - nu_c [m/s, rad/s] of a body state in a current, nu_c = [R^T V_c, 0]
+    (paper eq. 39; `body_output_values`)."""
+    return body_output_values(array(x), array(current_ned))[12:18]

@@ -26,8 +26,3 @@ def gauss_markov_step(x: float, h: float, time_constant: float, sigma: float, no
     """One exact step of length h [s] of the zero-mean Gauss-Markov speed deviation x [m/s]."""
     decay = math.exp(-h / time_constant)
     return decay * x + sigma * math.sqrt(1.0 - decay * decay) * noise
-
-
-def body_current(rot: np.ndarray, current_ned: np.ndarray) -> np.ndarray:
-    """nu_c = [R^T V_c, 0, 0, 0], the current in body coordinates (paper eq. 39)."""
-    return np.concatenate((rot.T @ current_ned, np.zeros(3)))

@@ -62,14 +62,10 @@ class DragModel:
     heave_cda: np.ndarray
     roll: float                 # K = -roll p|p| [N m s2]
 
-    @property
-    def coefficients(self) -> tuple:
-        """The arguments of `drag_force` after nu_r."""
-        return self.rho, self.axial, self.roll, self.sway_x, self.sway_cda, self.heave_x, self.heave_cda
-
     def force(self, nu_r) -> tuple[float, ...]:
         """-D(nu_r) nu_r [N, N m] (`drag_force`)."""
-        return drag_force(nu_r, *self.coefficients)
+        return drag_force(nu_r, self.rho, self.axial, self.roll, self.sway_x, self.sway_cda, self.heave_x,
+                          self.heave_cda)
 
 
 def drag_model(fish: Fish, water: Water) -> DragModel:

@@ -3,7 +3,7 @@
 Model (MODEL.md, propulsion): theta_ddot = wn^2 (sat(theta_cmd) - theta) - 2 zeta wn theta_dot,
 sat() clips the command to +-max_angle (the angle limit), and the acceleration is
 cut to zero while |theta_dot| is at max_rate and pushing past it (the rate limit). A
-fixed-step integrator also clips theta_dot to +-max_rate after each step (`clip_rate`).
+fixed-step integrator also clips theta_dot to +-max_rate after each step (`clip_rate_into`).
 One entry per joint; angles in rad, rates in rad/s. A loop over the joints, not numpy
 on arrays of four (about 30 us a call against 3 us in Python; compiled either way).
 """
@@ -42,16 +42,6 @@ def servo_constants(servo: Servo) -> tuple[float, float, float, float]:
     """The arguments of `servo_acceleration` after the command, from a Servo record."""
     return (servo.servo_natural_frequency, servo.servo_damping_ratio, servo.servo_max_angle,
             servo.servo_max_rate)
-
-
-@kernel
-def clip_rate(rate, max_rate: float) -> np.ndarray:
-    """Joint rates limited to +-max_rate [rad/s] (a new array)."""
-    out = np.empty(len(rate))
-    for j in range(len(rate)):
-        out[j] = rate[j]
-    clip_rate_into(out, max_rate)
-    return out
 
 
 @kernel
