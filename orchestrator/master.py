@@ -20,7 +20,6 @@ one place and always ends with terminate and freeInstance, also on an error.
 """
 from __future__ import annotations
 
-import ctypes
 import functools
 import math
 import shutil
@@ -41,6 +40,7 @@ from fmpy.fmi1 import calloc, free
 
 from .checks import check_input, check_parameters
 from .errors import RunError, UserError, suggest
+from .fmi_calls import FmiCalls
 from .scenario import COUPLINGS, Scenario, Series, Value
 from .system import System
 from .units import convert
@@ -251,33 +251,19 @@ def _schedule(series: Series, var, step: float, count: int) -> np.ndarray:
     return np.where(times < series.times[0] - STEP_TOLERANCE, start, held)
 
 
-class _Buffers:
-    """ctypes arrays for one FMU's batched set/get calls, with numpy views on them."""
-
-    def __init__(self, in_vrs: list[int], out_vrs: list[int]) -> None:
-        self.n_in, self.n_out = len(in_vrs), len(out_vrs)
-        self.in_vr = (ctypes.c_uint * max(1, self.n_in))(*in_vrs)
-        self.in_val = (ctypes.c_double * max(1, self.n_in))()
-        self.in_view = np.ctypeslib.as_array(self.in_val)[:self.n_in]
-        self.out_vr = (ctypes.c_uint * max(1, self.n_out))(*out_vrs)
-        self.out_val = (ctypes.c_double * max(1, self.n_out))()
-        self.out_view = np.ctypeslib.as_array(self.out_val)[:self.n_out]
-
-
 class _StepPlan:
-    """What the stepping loop needs of one FMU, bound once: its buffers, the sources of
-    its connected inputs, and the raw fmi2SetReal / fmi2DoStep / fmi2GetReal ctypes
-    functions (fmpy's wrappers cost about 2 us a call; the status is checked here)."""
+    """What the stepping loop needs of one FMU, bound once: its cffi calls (fmi_calls.py)
+    with the outputs written straight into the signal vector, the sources of its
+    connected inputs, and its scheduled inputs."""
 
-    def __init__(self, inst: _Instance, buffers: _Buffers) -> None:
-        self.inst, self.buffers = inst, buffers
+    def __init__(self, inst: _Instance, in_vrs: list[int], signal: np.ndarray) -> None:
+        self.inst = inst
+        out_vrs = [inst.variables[n].valueReference for n in inst.out_names]
+        self.calls = FmiCalls(inst.slave.dll._name, inst.slave.component, in_vrs, signal[inst.out_slice], out_vrs)
         self.sources = np.array(inst.in_sources, dtype=np.intp)
         self.n_conn = len(inst.in_sources)
-        self.connected_view = buffers.in_view[:self.n_conn]
-        self.component = inst.slave.component
-        self.set_real = inst.slave.dll.fmi2SetReal
-        self.do_step = inst.slave.dll.fmi2DoStep
-        self.get_real = inst.slave.dll.fmi2GetReal
+        self.n_in = len(in_vrs)
+        self.connected_view = self.calls.inputs[:self.n_conn]
 
 
 def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
@@ -361,19 +347,15 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             if ints:
                 inst.slave.setInteger([inst.variables[n].valueReference for n in ints], [int(v) for v in ints.values()])
             _call(inst, "exitInitializationMode", 0.0, inst.slave.exitInitializationMode)
-        buffers = {}
-        for inst in instance_list:
-            b = _Buffers(inst.in_vrs + scheduled_vrs[inst.name],
-                         [inst.variables[n].valueReference for n in inst.out_names])
-            inst.slave.fmi2GetReal(inst.slave.component, b.out_vr, b.n_out, b.out_val)
-            signal[inst.out_slice] = b.out_view
-            buffers[inst.name] = b
+        plan = [_StepPlan(inst, inst.in_vrs + scheduled_vrs[inst.name], signal) for inst in instance_list]
+        for step in plan:                       # the initial outputs, into signal
+            if step.calls.get_outputs() > FMI_WARNING:
+                raise RunError(_failure(step.inst, 0.0, "fmi2GetReal"))
         data[0] = signal
         if not options.zero_start:
             np.copyto(published, signal)
         rows = 1
         sim_start = time.perf_counter()
-        plan = [_StepPlan(inst, buffers[inst.name]) for inst in instance_list]
         jacobi = coupling == "jacobi"
         for k in range(n_ticks):
             if stop.requested:
@@ -381,7 +363,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             t = k * base
             source = published if jacobi else signal
             for step in plan:
-                inst, b = step.inst, step.buffers
+                inst, calls = step.inst, step.calls
                 if k % inst.ratio:
                     continue
                 started = perf_counter()
@@ -390,16 +372,15 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 if inst.schedules:
                     j = k // inst.ratio
                     for m, sched in enumerate(inst.schedules):
-                        b.in_view[step.n_conn + m] = sched[j]
-                if b.n_in and step.set_real(step.component, b.in_vr, b.n_in, b.in_val) > FMI_WARNING:
+                        calls.inputs[step.n_conn + m] = sched[j]
+                if step.n_in and calls.set_inputs() > FMI_WARNING:
                     raise RunError(_failure(inst, t, "fmi2SetReal"))
                 h = min(inst.ratio, n_ticks - k) * base
-                if step.do_step(step.component, t, h, 1) > FMI_WARNING:
+                if calls.do_step(t, h, 1) > FMI_WARNING:
                     raise RunError(_failure(inst, t, "fmi2DoStep"))
                 do_steps += 1
-                if step.get_real(step.component, b.out_vr, b.n_out, b.out_val) > FMI_WARNING:
+                if calls.get_outputs() > FMI_WARNING:        # into signal[inst.out_slice]
                     raise RunError(_failure(inst, t, "fmi2GetReal"))
-                signal[inst.out_slice] = b.out_view
                 inst.busy += perf_counter() - started
             if jacobi:
                 for inst in instance_list:
