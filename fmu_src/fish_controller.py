@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from robofish.body import body_model
 from robofish.controller import Controller, ControllerSettings
-from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, MODE_DESCRIPTION, controller_outputs
+from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, MODE_DESCRIPTION
 from robofish.parameters import Fish, Water
 from robofish_fmi import FishFmu
 
@@ -26,8 +26,4 @@ class FishController(FishFmu):
         self.heading = self.psi
 
     def advance(self, current_time, step_size):
-        inputs = self.values(INPUTS)
-        frequency, undulation_angle, bias = inputs[12:15].tolist()
-        out = self.law.update(current_time, step_size, inputs[:6], inputs[6:12], frequency, undulation_angle, bias,
-                              inputs[15:])
-        self.publish(controller_outputs(out))
+        self.publish(self.law.step(current_time, step_size, self.values(INPUTS)).tolist())

@@ -168,11 +168,11 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
             if k_a % r_ctrl == 0:
                 j = k_a // r_ctrl
                 eta, nu = interface.body_outputs(state[:13], np.array(cur_out[:3]))[:6], state[7:13]
-                out = law.update(k_a * base, steps[ctrl_name], np.array(eta), nu, command("frequency", j),
-                                 command("undulation_angle", j), command("bias", j),
-                                 np.array([command(f"{n}_ref", j) for n, _, _ in interface.ETA]))
-                ctrl_out = interface.controller_outputs(out)
-                commands = (out.frequency, out.undulation_angle, out.bias, out.tau)
+                out = law.step(k_a * base, steps[ctrl_name], np.concatenate((
+                    eta, nu, [command(n, j) for n in ("frequency", "undulation_angle", "bias")],
+                    [command(f"{n}_ref", j) for n, _, _ in interface.ETA])))
+                ctrl_out = out.tolist()
+                commands = (float(out[0]), float(out[1]), float(out[2]), out[3:9])
             marks = [k for k in range(k_a + 1, k_b) if k % out_ratio == 0]
             solution = solve_ivp(rhs, (k_a * base, k_b * base), state, method="DOP853", rtol=RTOL, atol=ATOL,
                                  t_eval=[k * base for k in marks] + [k_b * base])   # the end is always the last

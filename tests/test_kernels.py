@@ -35,10 +35,10 @@ p_inputs = np.array([1.0, math.radians(42.0), 0.1, 0.35, 0.02, 0.0, 0.0, 0.0, 0.
 z1, prop_out = propulsion_step(z, p_inputs, p_inputs[3:] * 0.9, 0.01, 0.01, 5,
                                tail.shape.scale_for(p_inputs[1]), tail.constants)
 law = Controller(4, ControllerSettings(), body)
-out = law.update(1.0, 0.02, np.array([0.1, 0.2, 1.1, 0.05, -0.1, 0.3]), np.array([0.1, 0.0, 0.0, 0.01, 0.0, 0.02]),
-                 0.0, 0.0, 0.0, np.array([0.0, 0.0, 1.0, 0.2, 0.0, -3.0]))
+out = law.step(1.0, 0.02, np.array([0.1, 0.2, 1.1, 0.05, -0.1, 0.3, 0.1, 0.0, 0.0, 0.01, 0.0, 0.02,
+                                    0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.2, 0.0, -3.0]))
 print(json.dumps({"mode": jit.MODE, "body": [*x1, *body_out], "propulsion": [*z1, *prop_out],
-                  "controller": [*out.tau, *out.error, *law.integral]}))
+                  "controller": [*out, *law.integral]}))
 """
 
 

@@ -282,8 +282,11 @@ def test_heading_is_the_mean_yaw_over_one_beat_capped_at_the_longest_window(freq
     from robofish.controller import MAX_HEADING_WINDOW, Controller, ControllerSettings
     law = Controller(3, ControllerSettings(), body_model(Fish(), Water()))
     dt, rate = 0.02, 0.01
+    inputs = np.zeros(21)
+    inputs[12] = frequency
     for k in range(1501):                            # 30 s of a slow, steady turn
-        heading = law._heading(rate * k * dt, frequency, dt)
+        inputs[5] = rate * k * dt
+        heading = law.step(k * dt, dt, inputs)[15]
     window = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
     samples = round(window / dt)
     assert heading == pytest.approx(rate * dt * (1500 - (samples - 1) / 2), rel=1e-9)

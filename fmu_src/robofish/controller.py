@@ -26,13 +26,12 @@ Angles in rad, yaw error wrapped to [-pi, pi); yaw is unwrapped internally.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from .body import BodyModel
-from .jit import array, entry
+from .jit import array, entry, kernel
 from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
@@ -64,98 +63,63 @@ class ControllerSettings(Checked):
                                        lo=0.0)
 
 
-@dataclass
-class ControlOutput:
-    """What the controller commands at one sample."""
-    frequency: float            # tail-beat frequency [Hz]
-    undulation_angle: float     # [rad]
-    bias: float                 # [rad]
-    tau: np.ndarray             # generalized body force [N, N m]
-    error: np.ndarray           # eta_ref - eta [m, rad]
-    heading: float              # tail-beat-averaged unwrapped yaw [rad]
+# Controller state (Controller.state): the unwrapped yaw, the yaw samples' compensated
+# sum, the ring buffer's start and count, the previous heading, the heading hold's
+# integral, the zig-zag's start yaw and sign, whether the manoeuvre started, and the
+# tracking integral Ki int e (6).
+YAW, TOTAL, TOTAL_ERROR, RING_START, RING_COUNT, PREVIOUS, HEADING_INTEGRAL, YAW_START, SIGN, STARTED = range(10)
+INTEGRAL = slice(10, 16)
+STATE_SIZE = 16
+N_LAW_CONSTANTS = 9      # mode and the settings of modes 1-3, then the track constants
 
 
 class Controller:
-    """Sampled controller; `update` is called once per controller step."""
+    """Sampled controller; `step` is called once per controller step."""
 
     def __init__(self, mode: int, settings: ControllerSettings, model: BodyModel) -> None:
         if mode not in MODES:
             raise ValueError(f"parameter mode must be one of {sorted(MODES)} "
                              f"({', '.join(f'{k} {v}' for k, v in MODES.items())}), got {mode}")
         self.mode = mode
-        self.settings = settings
-        self.model = model
-        w = np.repeat([settings.track_bandwidth, settings.track_attitude_bandwidth], 3)
-        self.kp = 3.0 * model.m_total * w * w
-        self.kd = 3.0 * model.m_total * w
-        self.ki = model.m_total * w ** 3
-        self.track_constants = np.concatenate((self.kp, self.ki, self.kd, [
-            settings.track_integral_limit, model.weight, model.buoyancy, model.fish.cb_height]))
-        self.yaw_samples: deque[float] = deque()
-        self.yaw_total = self.yaw_total_error = 0.0      # sum of yaw_samples and its rounding error
-        self.previous_heading: float | None = None
-        self.integral = np.zeros(6)
-        self.heading_integral = 0.0
-        self.yaw: float | None = None       # unwrapped yaw [rad]
-        self.yaw_start = 0.0
-        self.zigzag_sign = 1.0
-        self.started = False
+        s = settings
+        w = np.repeat([s.track_bandwidth, s.track_attitude_bandwidth], 3)
+        kp, kd, ki = 3.0 * model.m_total * w * w, 3.0 * model.m_total * w, model.m_total * w ** 3
+        self.constants = np.concatenate((
+            [mode, s.maneuver_start_time, s.turn_bias, s.zigzag_bias, s.zigzag_threshold, s.heading_kp,
+             s.heading_ki, s.heading_kd, s.bias_limit],
+            kp, ki, kd, [s.track_integral_limit, model.weight, model.buoyancy, model.fish.cb_height]))
+        self.state = np.zeros(STATE_SIZE)
+        self.state[SIGN] = 1.0
+        self.ring = np.zeros(64)         # the yaw samples of the heading average, grown by `step`
 
-    def _heading(self, psi: float, frequency: float, dt: float) -> float:
-        """Unwrapped yaw averaged over the last tail-beat period 1/frequency, at most
-        MAX_HEADING_WINDOW (a tail at rest or beating slower has no period to average) [rad]."""
-        self.yaw = psi if self.yaw is None else self.yaw + wrap_angle(psi - self.yaw)
-        samples = self.yaw_samples
-        samples.append(self.yaw)
-        total, compensation = _compensated_add(self.yaw_total, self.yaw_total_error, self.yaw)
-        period = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
-        window = max(1, round(period / dt))
-        while len(samples) > window:
-            total, compensation = _compensated_add(total, compensation, -samples.popleft())
-        self.yaw_total, self.yaw_total_error = total, compensation
-        return (total + compensation) / len(samples)
+    @property
+    def integral(self) -> np.ndarray:
+        """The tracking integral Ki int e [N, N m]."""
+        return self.state[INTEGRAL].copy()
 
-    def update(self, t: float, dt: float, eta: np.ndarray, nu: np.ndarray, frequency: float,
-               undulation_angle: float, bias: float, eta_ref: np.ndarray) -> ControlOutput:
-        """Commands at time t [s] for a sample period dt [s]."""
-        s = self.settings
-        eta, nu, eta_ref = array(eta), array(nu), array(eta_ref)
-        yaw = self._heading(float(eta[5]), frequency, dt)
-        error = tracking_error(eta_ref, eta)
-        tau = np.zeros(6)
-        active = t >= s.maneuver_start_time - 1e-9
-        if active and not self.started:
-            self.started, self.yaw_start = True, yaw
-        if self.mode == 1 and active:
-            bias = s.turn_bias
-        elif self.mode == 2 and active:
-            change = yaw - self.yaw_start
-            if self.zigzag_sign > 0 and change >= s.zigzag_threshold:
-                self.zigzag_sign = -1.0
-            elif self.zigzag_sign < 0 and change <= -s.zigzag_threshold:
-                self.zigzag_sign = 1.0
-            bias = self.zigzag_sign * s.zigzag_bias
-        elif self.mode == 3:
-            heading_error = wrap_angle(float(eta_ref[5]) - yaw)
-            self.heading_integral += heading_error * dt
-            rate = (yaw - self.previous_heading) / dt if self.previous_heading is not None else 0.0
-            command = s.heading_kp * heading_error + s.heading_ki * self.heading_integral - s.heading_kd * rate
-            bias = min(s.bias_limit, max(-s.bias_limit, command))
-            if abs(command) > s.bias_limit:      # anti-windup: stop integrating in saturation
-                self.heading_integral -= heading_error * dt
-        elif self.mode == 4:
-            tau = self._track(eta, nu, error, dt)
-        self.previous_heading = yaw
-        return ControlOutput(frequency, undulation_angle, bias, tau, error, yaw)
-
-    def _track(self, eta: np.ndarray, nu: np.ndarray, error: np.ndarray, dt: float) -> np.ndarray:
-        """6-DOF PID with restoring feed-forward (module docstring)."""
-        check_euler_attitude(float(eta[4]))
-        tau, self.integral = track_force(eta, nu, error, self.integral, dt, self.track_constants)
-        return tau
+    def step(self, t: float, dt: float, inputs: np.ndarray) -> np.ndarray:
+        """CONTROLLER_OUTPUTS at time t [s] for a sample period dt [s] from the
+        CONTROLLER_INPUTS vector (eta, nu, frequency, undulation angle, bias, eta_ref)."""
+        inputs = array(inputs)
+        if self.mode == 4:
+            check_euler_attitude(float(inputs[4]))
+        if self.state[RING_COUNT] >= self.ring.size:        # no room for the sample this step adds
+            self.ring = _regrown(self.ring, self.state, 2 * self.ring.size)
+        return control_step(self.state, self.ring, inputs, t, dt, self.constants)
 
 
-def _compensated_add(total: float, error: float, x: float) -> tuple[float, float]:
+def _regrown(ring: np.ndarray, state: np.ndarray, capacity: int) -> np.ndarray:
+    """The ring buffer's samples, oldest first, in a new buffer of `capacity`; the state's
+    ring start set to 0."""
+    start, count = int(state[RING_START]), int(state[RING_COUNT])
+    grown = np.zeros(capacity)
+    grown[:count] = np.roll(ring, -start)[:count]
+    state[RING_START] = 0.0
+    return grown
+
+
+@kernel
+def compensated_add(total: float, error: float, x: float) -> tuple[float, float]:
     """(total + x, accumulated rounding error) by Neumaier's (1974) compensated summation:
     a running sum of thousands of yaw samples added and removed stays within a few ulps."""
     t = total + x
@@ -163,7 +127,73 @@ def _compensated_add(total: float, error: float, x: float) -> tuple[float, float
     return t, error
 
 
-@entry("f8[::1](f8[::1], f8[::1])")
+@kernel
+def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> float:
+    """Unwrapped yaw averaged over the last tail-beat period 1/frequency, at most
+    MAX_HEADING_WINDOW (a tail at rest or beating slower has no period to average) [rad];
+    adds psi [rad] to the samples in the ring buffer and drops those out of the window."""
+    count, start, capacity = int(state[RING_COUNT]), int(state[RING_START]), ring.size
+    yaw = psi if count == 0 else state[YAW] + wrap_angle(psi - state[YAW])
+    state[YAW] = yaw
+    ring[(start + count) % capacity] = yaw
+    count += 1
+    total, compensation = compensated_add(state[TOTAL], state[TOTAL_ERROR], yaw)
+    period = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
+    window = max(1, int(np.rint(period / dt)))
+    while count > window:
+        total, compensation = compensated_add(total, compensation, -ring[start])
+        start = (start + 1) % capacity
+        count -= 1
+    state[TOTAL], state[TOTAL_ERROR], state[RING_START], state[RING_COUNT] = total, compensation, start, count
+    return (total + compensation) / count
+
+
+@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, f8, f8[::1])")
+def control_step(state, ring, inputs, t: float, dt: float, constants) -> np.ndarray:
+    """CONTROLLER_OUTPUTS of one sample at t [s] for a period dt [s] (module docstring),
+    advancing `state` and `ring` in place (Controller); `constants` is
+    Controller.constants."""
+    mode, start_time, turn_bias, zigzag_bias, threshold = constants[0], constants[1], constants[2], \
+        constants[3], constants[4]
+    kp, ki, kd, limit = constants[5], constants[6], constants[7], constants[8]
+    first = state[RING_COUNT] == 0.0
+    frequency, undulation_angle, bias = inputs[12], inputs[13], inputs[14]
+    yaw = tail_beat_heading(state, ring, inputs[5], frequency, dt)
+    error = tracking_error(inputs[15:21], inputs[0:6])
+    tau = np.zeros(6)
+    active = t >= start_time - 1e-9
+    if active and state[STARTED] == 0.0:
+        state[STARTED], state[YAW_START] = 1.0, yaw
+    if mode == 1 and active:
+        bias = turn_bias
+    elif mode == 2 and active:
+        change = yaw - state[YAW_START]
+        if state[SIGN] > 0 and change >= threshold:
+            state[SIGN] = -1.0
+        elif state[SIGN] < 0 and change <= -threshold:
+            state[SIGN] = 1.0
+        bias = state[SIGN] * zigzag_bias
+    elif mode == 3:
+        heading_error = wrap_angle(inputs[20] - yaw)
+        state[HEADING_INTEGRAL] += heading_error * dt
+        rate = 0.0 if first else (yaw - state[PREVIOUS]) / dt
+        command = kp * heading_error + ki * state[HEADING_INTEGRAL] - kd * rate
+        bias = min(limit, max(-limit, command))
+        if abs(command) > limit:      # anti-windup: stop integrating in saturation
+            state[HEADING_INTEGRAL] -= heading_error * dt
+    elif mode == 4:
+        tau, integral = track_force(inputs[0:6], inputs[6:12], error, state[10:16], dt, constants[N_LAW_CONSTANTS:])
+        state[10:16] = integral                      # state[INTEGRAL] (numba takes no slice constants)
+    state[PREVIOUS] = yaw
+    out = np.empty(16)
+    out[0], out[1], out[2] = frequency, undulation_angle, bias
+    out[3:9] = tau
+    out[9:15] = error
+    out[15] = yaw
+    return out
+
+
+@kernel
 def tracking_error(eta_ref, eta) -> np.ndarray:
     """eta_ref - eta [m, rad], the angle errors wrapped to [-pi, pi)."""
     error = eta_ref - eta
@@ -172,11 +202,11 @@ def tracking_error(eta_ref, eta) -> np.ndarray:
     return error
 
 
-@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8[::1])")
+@kernel
 def track_force(eta, nu, error, integral, dt: float, constants) -> tuple[np.ndarray, np.ndarray]:
     """tau = g_hat(eta) + J^T(eta) [Kp e + Ki int e] - Kd nu [N, N m] (Fossen 2011 eq. 12.150)
     and the integral Ki int e advanced by dt [s], each entry limited to +-limit; `constants`
-    is [Kp (6), Ki (6), Kd (6), limit, W, B, h_B] (Controller.track_constants)."""
+    is [Kp (6), Ki (6), Kd (6), limit, W, B, h_B] (the end of Controller.constants)."""
     kp, ki, kd = constants[0:6], constants[6:12], constants[12:18]
     limit, weight, buoyancy, cb_height = constants[18], constants[19], constants[20], constants[21]
     new_integral = np.empty(6)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from .body import body_advance, body_output_values
-from .controller import ControllerSettings, ControlOutput
+from .controller import ControllerSettings
 from .current import current_velocity
 from .jit import array, entry
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
@@ -120,12 +120,6 @@ def propulsion_step(z, inputs, previous_nu_r, previous_step: float, h: float, su
     rate = (nu_r - previous_nu_r) / previous_step if previous_step > 0.0 else np.zeros(6)
     z, mean = propulsion_advance(z, h, substeps, inputs[0], scale, inputs[2], nu_r, rate, constants)
     return z, propulsion_output_values(z, nu_r, mean, constants)
-
-
-def controller_outputs(out: ControlOutput) -> list[float]:
-    """CONTROLLER_OUTPUTS of one controller sample."""
-    return [float(out.frequency), float(out.undulation_angle), float(out.bias), *out.tau.tolist(),
-            *out.error.tolist(), float(out.heading)]
 
 
 def current_outputs(settings: Current, speed_now: float) -> list[float]:
