@@ -29,10 +29,11 @@ class FishBody(FishFmu):
         self.check_positive("max_substep")
         self.model = body_model(self.record(Fish), self.record(Water))
         values = np.array(dataclasses.astuple(self.record(InitialState)))
-        self.state = initial_state(values[:6], values[6:])
+        self.state = initial_state(values[:6], values[6:])      # advanced in place by body_step
+        self.outputs = np.empty(len(BODY_OUTPUTS))
         self.publish(body_outputs(self.state, self.values(CURRENT_INPUTS)))
 
     def advance(self, current_time, step_size):
-        self.state, outputs = body_step(self.state, self.values(INPUTS), step_size,
-                                        substeps(step_size, self.max_substep), self.model.constants)
-        self.publish(outputs.tolist())
+        body_step(self.state, self.values(INPUTS), step_size, substeps(step_size, self.max_substep),
+                  self.model.constants, self.outputs)
+        self.publish(self.outputs.tolist())

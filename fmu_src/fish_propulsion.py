@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from robofish.integrators import substeps
 from robofish.interface import PROPULSION_INPUTS, PROPULSION_OUTPUTS, propulsion_outputs, propulsion_step
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
@@ -28,7 +30,8 @@ class FishPropulsion(FishFmu):
         self.check_positive("max_substep")
         self.model = propulsor(self.record(Fish), self.record(Water), self.record(Servo), self.record(Gait),
                                self.record(Thrust))
-        self.state = self.model.initial_state()
+        self.state = self.model.initial_state()      # advanced in place by propulsion_step
+        self.outputs = np.empty(len(PROPULSION_OUTPUTS))
         self.previous_nu_r, self.previous_step = self.values(RELATIVE), 0.0
         self.check_commands()
         self.publish(propulsion_outputs(self.model, self.state, self.values(RELATIVE)))
@@ -42,8 +45,8 @@ class FishPropulsion(FishFmu):
     def advance(self, current_time, step_size):
         self.check_commands()
         inputs = self.values(INPUTS)
-        self.state, outputs = propulsion_step(self.state, inputs, self.previous_nu_r, self.previous_step, step_size,
-                                              substeps(step_size, self.max_substep),
-                                              self.model.shape.scale_for(self.undulation_angle), self.model.constants)
+        propulsion_step(self.state, inputs, self.previous_nu_r, self.previous_step, step_size,
+                        substeps(step_size, self.max_substep), self.model.shape.scale_for(self.undulation_angle),
+                        self.model.constants, self.outputs)
         self.previous_nu_r, self.previous_step = inputs[3:], step_size
-        self.publish(outputs.tolist())
+        self.publish(self.outputs.tolist())

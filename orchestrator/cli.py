@@ -384,6 +384,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("orchestrator: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:     # the reader of our output left (`... | head`): what was written stays
+        sys.stdout = open(os.devnull, "w")
+        return 141              # 128 + SIGPIPE, as a shell reports it
 
 
 def exit_without_finalizers(code: int) -> None:
@@ -392,8 +395,11 @@ def exit_without_finalizers(code: int) -> None:
     destructors after Python's and now and then abort the process with 'corrupted
     double-linked list' (seen here after all work was done; PythonFMU issue #228). Every
     file a command writes is closed and renamed before this point."""
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except BrokenPipeError:         # its reader has gone: nothing left to show
+            code = code or 141
     os._exit(code)
 
 

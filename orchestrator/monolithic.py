@@ -172,7 +172,7 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
                     eta, nu, [command(n, j) for n in ("frequency", "undulation_angle", "bias")],
                     [command(f"{n}_ref", j) for n, _, _ in interface.ETA])))
                 ctrl_out = out.tolist()
-                commands = (float(out[0]), float(out[1]), float(out[2]), out[3:9])
+                commands = (float(out[0]), float(out[1]), float(out[2]), out[3:9].copy())
             marks = [k for k in range(k_a + 1, k_b) if k % out_ratio == 0]
             solution = solve_ivp(rhs, (k_a * base, k_b * base), state, method="DOP853", rtol=RTOL, atol=ATOL,
                                  t_eval=[k * base for k in marks] + [k_b * base])   # the end is always the last

@@ -106,12 +106,12 @@ def normalize(x: np.ndarray) -> np.ndarray:
     return normalized(array(x))
 
 
-@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, i8, f8[::1])")
-def body_advance(x, tau, current_ned, h: float, substeps: int, constants) -> np.ndarray:
-    """x after a step h [s] at constant tau and current: `substeps` RK4 steps, the
-    quaternion normalised after each; `constants` is `BodyModel.constants`."""
+@kernel
+def body_advance(x, tau, current_ned, h: float, substeps: int, constants) -> None:
+    """Advance the state x in place over a step h [s] at constant tau and current:
+    `substeps` RK4 steps, the quaternion normalised after each; `constants` is
+    `BodyModel.constants`."""
     params = unpack_body_constants(constants)
-    x = x.copy()
     k1, k2, k3, k4, stage = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),
                              np.empty(STATE_SIZE), np.empty(STATE_SIZE))
     dt = h / substeps
@@ -125,7 +125,6 @@ def body_advance(x, tau, current_ned, h: float, substeps: int, constants) -> np.
         body_derivative_into(k4, stage, tau, current_ned, *params)
         rk4_update(x, k1, k2, k3, k4, dt)
         normalize_into(x)
-    return x
 
 
 @dataclass(frozen=True)
@@ -176,9 +175,16 @@ def initial_state(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
 def body_output_values(x, current_ned) -> np.ndarray:
     """[n, e, d, phi, theta, psi, nu, nu_r, speed over ground] [m, rad, m/s, rad/s] of body
     state x in a NED current (interface.BODY_OUTPUTS)."""
+    out = np.empty(19)
+    body_output_values_into(out, x, current_ned)
+    return out
+
+
+@kernel
+def body_output_values_into(out, x, current_ned) -> None:
+    """`body_output_values` written into `out` (19)."""
     rot = rotation_entries(x[3], x[4], x[5], x[6])
     uc, vc, wc = to_body(rot, current_ned)
-    out = np.empty(19)
     out[0], out[1], out[2] = x[0], x[1], x[2]
     out[3], out[4], out[5] = euler_from_entries(rot[0], rot[3], rot[6], rot[7], rot[8])
     for i in range(6):
@@ -186,7 +192,6 @@ def body_output_values(x, current_ned) -> np.ndarray:
     out[12], out[13], out[14] = x[7] - uc, x[8] - vc, x[9] - wc
     out[15], out[16], out[17] = x[10], x[11], x[12]
     out[18] = math.sqrt(x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-    return out
 
 
 def eta_of(x: np.ndarray) -> np.ndarray:

@@ -91,6 +91,7 @@ class Controller:
         self.state = np.zeros(STATE_SIZE)
         self.state[SIGN] = 1.0
         self.ring = np.zeros(64)         # the yaw samples of the heading average, grown by `step`
+        self.outputs = np.empty(16)
 
     @property
     def integral(self) -> np.ndarray:
@@ -99,13 +100,15 @@ class Controller:
 
     def step(self, t: float, dt: float, inputs: np.ndarray) -> np.ndarray:
         """CONTROLLER_OUTPUTS at time t [s] for a sample period dt [s] from the
-        CONTROLLER_INPUTS vector (eta, nu, frequency, undulation angle, bias, eta_ref)."""
+        CONTROLLER_INPUTS vector (eta, nu, frequency, undulation angle, bias, eta_ref), in
+        the array `outputs` (overwritten by the next step)."""
         inputs = array(inputs)
         if self.mode == 4:
             check_euler_attitude(float(inputs[4]))
         if self.state[RING_COUNT] >= self.ring.size:        # no room for the sample this step adds
             self.ring = _regrown(self.ring, self.state, 2 * self.ring.size)
-        return control_step(self.state, self.ring, inputs, t, dt, self.constants)
+        control_step(self.state, self.ring, inputs, t, dt, self.constants, self.outputs)
+        return self.outputs
 
 
 def _regrown(ring: np.ndarray, state: np.ndarray, capacity: int) -> np.ndarray:
@@ -148,10 +151,10 @@ def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> f
     return (total + compensation) / count
 
 
-@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, f8, f8[::1])")
-def control_step(state, ring, inputs, t: float, dt: float, constants) -> np.ndarray:
-    """CONTROLLER_OUTPUTS of one sample at t [s] for a period dt [s] (module docstring),
-    advancing `state` and `ring` in place (Controller); `constants` is
+@entry("void(f8[::1], f8[::1], f8[::1], f8, f8, f8[::1], f8[::1])")
+def control_step(state, ring, inputs, t: float, dt: float, constants, out) -> None:
+    """CONTROLLER_OUTPUTS of one sample at t [s] for a period dt [s] (module docstring)
+    into `out` (16), advancing `state` and `ring` in place (Controller); `constants` is
     Controller.constants."""
     mode, start_time, turn_bias, zigzag_bias, threshold = constants[0], constants[1], constants[2], \
         constants[3], constants[4]
@@ -185,12 +188,10 @@ def control_step(state, ring, inputs, t: float, dt: float, constants) -> np.ndar
         tau, integral = track_force(inputs[0:6], inputs[6:12], error, state[10:16], dt, constants[N_LAW_CONSTANTS:])
         state[10:16] = integral                      # state[INTEGRAL] (numba takes no slice constants)
     state[PREVIOUS] = yaw
-    out = np.empty(16)
     out[0], out[1], out[2] = frequency, undulation_angle, bias
     out[3:9] = tau
     out[9:15] = error
     out[15] = yaw
-    return out
 
 
 @kernel

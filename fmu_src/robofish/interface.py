@@ -3,7 +3,7 @@ with units, the parameter records of each component, and the functions that comp
 each component's outputs. The FMU scripts register exactly these variables, and the
 monolithic reference solution fills the same result columns with the same functions.
 `body_step` and `propulsion_step` are the FMUs' whole steps from their input vectors,
-one compiled call each.
+one compiled call each, in place.
 """
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ import math
 
 import numpy as np
 
-from .body import body_advance, body_output_values
+from .body import body_advance, body_output_values, body_output_values_into
 from .controller import ControllerSettings
 from .current import current_velocity
 from .jit import array, entry
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
-from .propulsor import Propulsor, propulsion_advance, propulsion_output_values
+from .propulsor import Propulsor, propulsion_advance, propulsion_output_values, propulsion_output_values_into
 
 # SNAME names (paper Table I): (name, description, unit)
 FORCES = [("X", "surge force", "N"), ("Y", "sway force", "N"), ("Z", "heave force", "N"),
@@ -99,27 +99,30 @@ def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, mean_f
     return propulsion_output_values(array(z), array(nu_r), array(mean_force), model.constants).tolist()
 
 
-@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8[::1], f8, i8, f8[::1])")
-def body_step(x, inputs, h: float, substeps: int, constants) -> tuple[np.ndarray, np.ndarray]:
-    """(body state after a step h [s], BODY_OUTPUTS) for the BODY_INPUTS vector `inputs`
-    (forces of the propulsion and of the controller, NED current), held over the step;
-    `constants` is body.BodyModel.constants."""
+@entry("void(f8[::1], f8[::1], f8, i8, f8[::1], f8[::1])")
+def body_step(x, inputs, h: float, substeps: int, constants, outputs) -> None:
+    """Advance the body state x in place over a step h [s] and write its BODY_OUTPUTS into
+    `outputs`, for the BODY_INPUTS vector `inputs` (forces of the propulsion and of the
+    controller, NED current) held over the step; `constants` is body.BodyModel.constants.
+    (In place: a compiled function returning arrays costs 3 us an array to box them.)"""
     current = inputs[12:15]
-    x = body_advance(x, inputs[0:6] + inputs[6:12], current, h, substeps, constants)
-    return x, body_output_values(x, current)
+    body_advance(x, inputs[0:6] + inputs[6:12], current, h, substeps, constants)
+    body_output_values_into(outputs, x, current)
 
 
-@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8[::1], f8[::1], f8, f8, i8, f8, f8[::1])")
+@entry("void(f8[::1], f8[::1], f8[::1], f8, f8, i8, f8, f8[::1], f8[::1])")
 def propulsion_step(z, inputs, previous_nu_r, previous_step: float, h: float, substeps: int, scale: float,
-                    constants) -> tuple[np.ndarray, np.ndarray]:
-    """(propulsion state after a step h [s], PROPULSION_OUTPUTS) for the PROPULSION_INPUTS
-    vector `inputs` and the gait's amplitude scale (tail.GaitShape.scale_for); the body
-    velocity is extrapolated over the step from the last step's, `previous_nu_r`, taken
-    `previous_step` [s] before (0: not extrapolated). `constants` is Propulsor.constants."""
+                    constants, outputs) -> None:
+    """Advance the propulsion state z in place over a step h [s] and write its
+    PROPULSION_OUTPUTS into `outputs`, for the PROPULSION_INPUTS vector `inputs` and the
+    gait's amplitude scale (tail.GaitShape.scale_for); the body velocity is extrapolated
+    over the step from the last step's, `previous_nu_r`, taken `previous_step` [s] before
+    (0: not extrapolated). `constants` is Propulsor.constants."""
     nu_r = inputs[3:9]
     rate = (nu_r - previous_nu_r) / previous_step if previous_step > 0.0 else np.zeros(6)
-    z, mean = propulsion_advance(z, h, substeps, inputs[0], scale, inputs[2], nu_r, rate, constants)
-    return z, propulsion_output_values(z, nu_r, mean, constants)
+    mean = np.empty(6)
+    propulsion_advance(z, h, substeps, inputs[0], scale, inputs[2], nu_r, rate, constants, mean)
+    propulsion_output_values_into(outputs, z, nu_r, mean, constants)
 
 
 def current_outputs(settings: Current, speed_now: float) -> list[float]:

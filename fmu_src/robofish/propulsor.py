@@ -84,19 +84,18 @@ def tail_force(z, nu_r, links, fin_chord: float, x0: float, m_v: float) -> tuple
     return fx, fy, x * fy - y * fx, x, y, vx, vy, fin_angle
 
 
-@entry("Tuple((f8[::1], f8[::1]))(f8[::1], f8, i8, f8, f8, f8, f8[::1], f8[::1], f8[::1])")
+@kernel
 def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: float, bias: float, nu_r, nu_r_rate,
-                       constants) -> tuple[np.ndarray, np.ndarray]:
-    """State after a step h [s] by `substeps` RK4 steps (joint rates clipped after each),
-    and the force averaged over the step by the trapezoidal rule on the sub-step ends
-    [N, N m], the body velocity nu_r extrapolated with nu_r_rate [per s]; `constants` is
-    `Propulsor.constants`."""
+                       constants, mean) -> None:
+    """Advance the state z in place over a step h [s] by `substeps` RK4 steps (joint
+    rates clipped after each), and write into `mean` (6) the force averaged over the step
+    by the trapezoidal rule on the sub-step ends [N, N m], the body velocity nu_r
+    extrapolated with nu_r_rate [per s]; `constants` is `Propulsor.constants`."""
     params = unpack_propulsion_constants(constants)
     drive, tail = params[:6], params[6:]
     links, max_rate = tail[0], drive[5]
     n = len(links)
     dt = h / substeps
-    z = z.copy()
     k1, k2, k3, k4, stage = np.empty(len(z)), np.empty(len(z)), np.empty(len(z)), np.empty(len(z)), np.empty(len(z))
     nu = np.empty(6)
     fx, fy, fn, _, _, _, _, _ = tail_force(z, nu_r, *tail)
@@ -119,18 +118,25 @@ def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: floa
         fx, fy, fn, _, _, _, _, _ = tail_force(z, nu, *tail)
         weight = 1.0 if k < substeps - 1 else 0.5
         total_x, total_y, total_n = total_x + weight * fx, total_y + weight * fy, total_n + weight * fn
-    mean = np.zeros(6)
+    mean[:] = 0.0
     mean[0], mean[1], mean[5] = total_x / substeps, total_y / substeps, total_n / substeps
-    return z, mean
 
 
 @entry("f8[::1](f8[::1], f8[::1], f8[::1], f8[::1])")
 def propulsion_output_values(z, nu_r, mean_force, constants) -> np.ndarray:
     """[X, Y, Z, K, M, N, theta_1..N, tip x, y, vx, vy, fin angle, gait phase in [0, 2 pi),
     mean force over the step] of state z (interface.PROPULSION_OUTPUTS)."""
+    out = np.empty(18 + int(constants[7]))
+    propulsion_output_values_into(out, z, nu_r, mean_force, constants)
+    return out
+
+
+@kernel
+def propulsion_output_values_into(out, z, nu_r, mean_force, constants) -> None:
+    """`propulsion_output_values` written into `out` (18 + joints)."""
     n = int(constants[7])
     fx, fy, fn, x, y, vx, vy, fin_angle = tail_force(z, nu_r, *unpack_propulsion_constants(constants)[6:])
-    out = np.zeros(18 + n)
+    out[:] = 0.0
     out[0], out[1], out[5] = fx, fy, fn
     for j in range(n):
         out[6 + j] = z[1 + j]
@@ -138,7 +144,6 @@ def propulsion_output_values(z, nu_r, mean_force, constants) -> np.ndarray:
     out[11 + n] = z[0] % (2.0 * math.pi)
     for i in range(6):
         out[12 + n + i] = mean_force[i]
-    return out
 
 
 @entry("f8[::1](f8[::1], i8, f8)")
