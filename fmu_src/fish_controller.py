@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from robofish.body import body_model
-from robofish.controller import Controller, ControllerSettings
+from robofish.controller import Controller, ControllerSettings, initial_outputs
 from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, MODE_DESCRIPTION
 from robofish.parameters import Fish, Water
 from robofish_fmi import FishFmu
@@ -22,8 +22,7 @@ class FishController(FishFmu):
     def setup(self):
         self.law = Controller(int(self.mode), self.record(ControllerSettings),
                               body_model(self.record(Fish), self.record(Water)))
-        self.tail_frequency, self.tail_undulation_angle, self.tail_bias = self.frequency, self.undulation_angle, 0.0
-        self.heading = self.psi
+        self.publish(initial_outputs(self.frequency, self.undulation_angle, self.psi))
 
     def advance(self, current_time, step_size):
         self.publish(self.law.step(current_time, step_size, self.values(INPUTS)).tolist())

@@ -54,11 +54,17 @@ class FishFmu(Fmi2Slave):
             setattr(self, name, float(start))
             self.register_variable(Real(name, causality=Fmi2Causality.input, description=description))
         self.output_names = tuple(name for name, _ in outputs)
-        for name, description in outputs:
-            setattr(self, name, 0.0)
-            self.register_variable(Real(name, causality=Fmi2Causality.output, description=description))
+        self.output_values = [0.0] * len(self.output_names)   # the outputs, in this order (`publish`)
+        for i, (name, description) in enumerate(outputs):
+            self.register_variable(Real(name, causality=Fmi2Causality.output, description=description,
+                                        getter=lambda i=i: self.output_values[i]))
         self.real_names = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
+        self.output_key = [vr for vr, var in self.vars.items() if var.causality == Fmi2Causality.output]
         self.real_name_lists: dict[tuple[int, ...], tuple[str, ...]] = {}
+        self.set_key: list[int] | None = None         # the last set_real's value references, their names
+        self.set_names: tuple[str, ...] = ()
+        self.get_key: list[int] | None = None         # the last get_real's value references, its reader
+        self.get_reader: Callable[[], list[float]] = list
 
     def parameter(self, name: str, start: float, description: str) -> None:
         """A fixed Real parameter (set before initialisation)."""
@@ -81,23 +87,40 @@ class FishFmu(Fmi2Slave):
         return np.array(_fetcher(names)(self), dtype=float)
 
     def publish(self, values: list[float]) -> None:
-        """Set every output, in the order of `declare`; ValueError naming the first output
-        that is not finite (the outputs are set all the same, for the host to see)."""
-        self.__dict__.update(zip(self.output_names, values))
-        if not all(map(math.isfinite, values)):
-            name = next(n for n, v in zip(self.output_names, values) if not math.isfinite(v))
-            raise ValueError(f"output {name} is not finite")
+        """Set every output, in the order of `declare`, as the list `output_values` (the
+        outputs are no attributes: one list is what get_real serves); ValueError naming
+        the first output that is not finite (the outputs are set all the same, for the
+        host to see)."""
+        self.output_values = values if type(values) is list else list(values)
+        if not math.isfinite(sum(values)):      # a NaN or an infinity makes the sum so (an overflow too)
+            name = next((n for n, v in zip(self.output_names, values) if not math.isfinite(v)), None)
+            if name is not None:
+                raise ValueError(f"output {name} is not finite")
 
     # --- fast variable access (pythonfmu's loops cost about 1 us a variable) --------------
+    # A host asks for the same value references every step: the last call's list is kept
+    # and compared, and the outputs in their own order are one list copy.
     def get_real(self, vrs: list[int]) -> list[float]:
-        return list(_fetcher(self._real_names_of(vrs))(self))
+        if vrs != self.get_key:
+            self.get_key, self.get_reader = list(vrs), self._reader(vrs)
+        return self.get_reader()
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        self.__dict__.update(zip(self._real_names_of(vrs), values))
+        if vrs != self.set_key:
+            self.set_key, self.set_names = list(vrs), self._real_names_of(vrs)
+        self.__dict__.update(zip(self.set_names, values))
+
+    def _reader(self, vrs: list[int]) -> Callable[[], list[float]]:
+        """A function returning the values of the Real variables `vrs` as a list."""
+        if vrs == self.output_key:
+            return lambda: self.output_values.copy()
+        self._real_names_of(vrs)            # TypeError for a variable that is not Real
+        getters = [self.vars[vr].getter for vr in vrs]
+        return lambda: [get() for get in getters]
 
     def _real_names_of(self, vrs: list[int]) -> tuple[str, ...]:
-        """Attribute names of the Real variables `vrs` (cached: a host asks for the same
-        lists every step); TypeError naming the first that is not Real."""
+        """Names of the Real variables `vrs` (cached); TypeError naming the first that is
+        not Real."""
         key = tuple(vrs)
         names = self.real_name_lists.get(key)
         if names is None:

@@ -27,7 +27,7 @@ from scipy.integrate import solve_ivp
 
 from robofish import interface
 from robofish.body import body_model, initial_state, normalize, relative_velocity
-from robofish.controller import Controller, ControllerSettings
+from robofish.controller import Controller, ControllerSettings, initial_outputs
 from robofish.current import gauss_markov_step
 from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water, flatten, unflatten
 from robofish.propulsor import propulsor
@@ -137,7 +137,7 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     units = {"time": "s", **{f"{c.name}.{n}": _unit(d) or "1" for c in system.components
                              for n, d in OUTPUTS[c.fmu]}}
     cur_out = interface.current_outputs(current, speed_now)
-    ctrl_out = ([p_ctrl["frequency"], p_ctrl["undulation_angle"], 0.0] + [0.0] * 12 + [init.psi_0])
+    ctrl_out = initial_outputs(p_ctrl["frequency"], p_ctrl["undulation_angle"], init.psi_0)
     commands = (p_ctrl["frequency"], p_ctrl["undulation_angle"], p_ctrl["bias"], np.zeros(6))
 
     def row(y: np.ndarray) -> list[float]:

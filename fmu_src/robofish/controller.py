@@ -111,6 +111,12 @@ class Controller:
         return self.outputs
 
 
+def initial_outputs(frequency: float, undulation_angle: float, psi: float) -> list[float]:
+    """CONTROLLER_OUTPUTS before the first sample: the commanded gait without bias or
+    force, no error, the heading at the initial yaw psi [rad]."""
+    return [frequency, undulation_angle, 0.0] + [0.0] * 12 + [psi]
+
+
 def _regrown(ring: np.ndarray, state: np.ndarray, capacity: int) -> np.ndarray:
     """The ring buffer's samples, oldest first, in a new buffer of `capacity`; the state's
     ring start set to 0."""
