@@ -264,6 +264,8 @@ class _StepPlan:
         self.n_conn = len(inst.in_sources)
         self.n_in = len(in_vrs)
         self.connected_view = self.calls.inputs[:self.n_conn]
+        self.scheduled_view = self.calls.inputs[self.n_conn:]
+        self.schedule = np.column_stack(inst.schedules) if inst.schedules else None   # [step, input]
 
 
 def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
@@ -369,10 +371,8 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 started = perf_counter()
                 if step.n_conn:
                     source.take(step.sources, out=step.connected_view)
-                if inst.schedules:
-                    j = k // inst.ratio
-                    for m, sched in enumerate(inst.schedules):
-                        calls.inputs[step.n_conn + m] = sched[j]
+                if step.schedule is not None:
+                    step.scheduled_view[:] = step.schedule[k // inst.ratio]
                 if step.n_in and calls.set_inputs() > FMI_WARNING:
                     raise RunError(_failure(inst, t, "fmi2SetReal"))
                 h = min(inst.ratio, n_ticks - k) * base
