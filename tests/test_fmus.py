@@ -90,6 +90,28 @@ def test_two_body_instances_in_one_process_stay_independent(fmus):
     assert x_slow == pytest.approx(alone["x"][-1], rel=1e-12)
 
 
+def test_get_real_of_any_variables_agrees_with_the_output_list(fmus):
+    """The FMUs serve their outputs in declared order as one list (the master's call);
+    any other list of value references (outputs in another order, inputs, parameters)
+    takes the general path and must give the same values."""
+    slave, vrs = _instance(fmus["FishBody"], "mixed", {"u_0": 0.3, "psi_0": 0.5})
+    outputs = [v.name for v in read_model_description(str(fmus["FishBody"])).modelVariables
+               if v.causality == "output"]
+    try:
+        for k in range(10):
+            slave.setReal([vrs["ctrl_N"]], [0.01 * k])
+            slave.doStep(k * 0.01, 0.01)
+        full = dict(zip(outputs, slave.getReal([vrs[n] for n in outputs])))
+        mixed = ["speed", "x", "u_0", "ctrl_N", "psi"]
+        values = slave.getReal([vrs[n] for n in mixed])
+        alone = [slave.getReal([vrs[n]])[0] for n in mixed]
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+    assert values == alone == [full["speed"], full["x"], 0.3, 0.09, full["psi"]]
+    assert 0.0 < full["x"] < 0.03 and full["psi"] > 0.5
+
+
 @pytest.mark.parametrize("fmu, start, name", [("FishBody", {"body_radius": -0.01}, "body_radius"),
                                               ("FishBody", {"body_radius": 0.2}, "body_radius"),
                                               ("FishPropulsion", {"link_2_length": -0.02}, "link_2_length"),
