@@ -16,15 +16,15 @@ from orchestrator.system import System
 from orchestrator.units import convert
 
 
-def run_in_process(system: System, scenario: Scenario, stop_time: float, steps: dict[str, float] | None = None
-                   ) -> float:
+def run_in_process(system: System, scenario: Scenario, stop_time: float, steps: dict[str, float] | None = None,
+                   parameters: dict | None = None) -> float:
     """Seconds to simulate `stop_time` of `scenario` in process at the scenario's steps (or
-    `steps`); parameters are resolved as the master does, time series are held at their
-    first row (the cost is the same)."""
+    `steps`); parameters (the scenario's, then `parameters`) are resolved as the master
+    does, time series are held at their first row (the cost is the same)."""
     if str(FMU_SRC) not in sys.path:
         sys.path.insert(0, str(FMU_SRC))
     steps, base = resolve_steps(system, scenario, RunOptions(steps=steps or {}))
-    instances, values = resolve_without_fmus(system, scenario.parameters)
+    instances, values = resolve_without_fmus(system, {**scenario.parameters, **(parameters or {})})
     for series in scenario.series:
         inst, _, var = series.target.partition(".")
         values[inst][var] = convert(series.origin, float(series.values[0]), series.unit,

@@ -26,6 +26,7 @@ import argparse
 import os
 import sys
 import time
+from typing import Callable
 from pathlib import Path
 
 from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
@@ -401,6 +402,19 @@ def exit_without_finalizers(code: int) -> None:
         except BrokenPipeError:         # its reader has gone: nothing left to show
             code = code or 141
     os._exit(code)
+
+
+def run_script(main: Callable[[], object]) -> None:
+    """Run a script's `main` that loads FMUs in this process and end as `exit_without_finalizers`
+    does; a SystemExit's message goes to stderr with exit code 1, as Python would show it."""
+    try:
+        main()
+        code = 0
+    except SystemExit as stop:
+        if isinstance(stop.code, str):
+            print(stop.code, file=sys.stderr)
+        code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 1)
+    exit_without_finalizers(code)
 
 
 def console() -> None:

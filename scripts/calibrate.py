@@ -15,6 +15,7 @@ import argparse
 from scipy.optimize import brentq
 
 from orchestrator.building import DEFAULT_BUILD_DIR, REPO, ensure_built
+from orchestrator.cli import run_script
 from orchestrator.master import RunOptions, simulate
 from orchestrator.metrics import forward
 from orchestrator.scenario import Value, load_scenario
@@ -47,4 +48,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)   # ends without interpreter finalization (the FMU libraries)

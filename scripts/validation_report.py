@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from orchestrator.building import DEFAULT_BUILD_DIR, REPO, ensure_built
+from orchestrator.cli import run_script
 from orchestrator.master import RunOptions, simulate
 from orchestrator.metrics import compute
 from orchestrator.rundir import versions
@@ -98,10 +99,11 @@ def report(metrics: dict[str, dict], error_table: str, verify_note: str) -> str:
         "## Co-simulation error against the monolithic reference",
         "",
         "`orchestrator verify`: the FMUs through the fmpy master at each scenario's communication steps "
-        "(current 0.1 s, propulsion and body 0.01 s; the trajectory, its tail held straight, body 0.02 s "
-        "and propulsion 0.1 s) and at 1/2 and 1/4 of them, against the same "
-        "scenario solved as one ODE by `solve_ivp` (DOP853, rtol 1e-9). The controller's 0.02 s sample "
-        "time is part of the control law and is not scaled. `matched_until_s` is the time until the first "
+        "(current 0.1 s, propulsion and body 0.01 s; the trajectory, its tail held straight, body 0.05 s "
+        "in two RK4 sub-steps and propulsion 0.1 s) and at 1/2 and 1/4 of them, against the same "
+        "scenario solved as one ODE by `solve_ivp` (DOP853, rtol 1e-9). The controller's sample time "
+        "(0.02 s; 0.05 s in the trajectory) is part of the control law and is not scaled: the reference "
+        "samples at the same instants. `matched_until_s` is the time until the first "
         "switching mismatch of a switched law (the zig-zag; the whole run where none occurs); the orders "
         f"use the errors up to it. {verify_note}",
         "",
@@ -159,4 +161,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)   # ends without interpreter finalization (the FMU libraries)
