@@ -254,10 +254,12 @@ def _schedule(series: Series, var, step: float, count: int) -> np.ndarray:
 class _StepPlan:
     """What the stepping loop needs of one FMU, bound once: its cffi calls (fmi_calls.py)
     with the outputs written straight into the signal vector, the sources of its
-    connected inputs, and its scheduled inputs."""
+    connected inputs, its scheduled inputs, its ratio and step."""
+    __slots__ = ("inst", "ratio", "h", "calls", "sources", "n_conn", "n_in", "connected_view", "scheduled_view",
+                 "schedule")
 
-    def __init__(self, inst: _Instance, in_vrs: list[int], signal: np.ndarray) -> None:
-        self.inst = inst
+    def __init__(self, inst: _Instance, in_vrs: list[int], signal: np.ndarray, base: float) -> None:
+        self.inst, self.ratio, self.h = inst, inst.ratio, inst.ratio * base
         out_vrs = [inst.variables[n].valueReference for n in inst.out_names]
         self.calls = FmiCalls(inst.slave.dll._name, inst.slave.component, in_vrs, signal[inst.out_slice], out_vrs)
         self.sources = np.array(inst.in_sources, dtype=np.intp)
@@ -349,7 +351,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             if ints:
                 inst.slave.setInteger([inst.variables[n].valueReference for n in ints], [int(v) for v in ints.values()])
             _call(inst, "exitInitializationMode", 0.0, inst.slave.exitInitializationMode)
-        plan = [_StepPlan(inst, inst.in_vrs + scheduled_vrs[inst.name], signal) for inst in instance_list]
+        plan = [_StepPlan(inst, inst.in_vrs + scheduled_vrs[inst.name], signal, base) for inst in instance_list]
         for step in plan:                       # the initial outputs, into signal
             if step.calls.get_outputs() > FMI_WARNING:
                 raise RunError(_failure(step.inst, 0.0, "fmi2GetReal"))
@@ -359,29 +361,30 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         rows = 1
         sim_start = time.perf_counter()
         jacobi = coupling == "jacobi"
+        warning = FMI_WARNING
         for k in range(n_ticks):
             if stop.requested:
                 raise KeyboardInterrupt
             t = k * base
             source = published if jacobi else signal
             for step in plan:
-                inst, calls = step.inst, step.calls
-                if k % inst.ratio:
+                if k % step.ratio:
                     continue
                 started = perf_counter()
+                calls = step.calls
                 if step.n_conn:
                     source.take(step.sources, out=step.connected_view)
                 if step.schedule is not None:
-                    step.scheduled_view[:] = step.schedule[k // inst.ratio]
-                if step.n_in and calls.set_inputs() > FMI_WARNING:
-                    raise RunError(_failure(inst, t, "fmi2SetReal"))
-                h = min(inst.ratio, n_ticks - k) * base
-                if calls.do_step(t, h, 1) > FMI_WARNING:
-                    raise RunError(_failure(inst, t, "fmi2DoStep"))
+                    step.scheduled_view[:] = step.schedule[k // step.ratio]
+                if step.n_in and calls.set_inputs() > warning:
+                    raise RunError(_failure(step.inst, t, "fmi2SetReal"))
+                h = step.h if k + step.ratio <= n_ticks else (n_ticks - k) * base    # the last may be short
+                if calls.do_step(t, h, 1) > warning:
+                    raise RunError(_failure(step.inst, t, "fmi2DoStep"))
                 do_steps += 1
-                if calls.get_outputs() > FMI_WARNING:        # into signal[inst.out_slice]
-                    raise RunError(_failure(inst, t, "fmi2GetReal"))
-                inst.busy += perf_counter() - started
+                if calls.get_outputs() > warning:        # into signal[inst.out_slice]
+                    raise RunError(_failure(step.inst, t, "fmi2GetReal"))
+                step.inst.busy += perf_counter() - started
             if jacobi:
                 for inst in instance_list:
                     if (k + 1) % inst.ratio == 0 or k + 1 == n_ticks:
