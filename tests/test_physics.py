@@ -290,3 +290,23 @@ def test_heading_is_the_mean_yaw_over_one_beat_capped_at_the_longest_window(freq
     window = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
     samples = round(window / dt)
     assert heading == pytest.approx(rate * dt * (1500 - (samples - 1) / 2), rel=1e-9)
+
+
+def test_heading_follows_a_changing_beat_across_the_yaw_wrap():
+    """The heading is the mean of the last round(1 / (f dt)) unwrapped yaw samples, also
+    when the tail-beat frequency changes and the measured yaw wraps at +-pi: computed here
+    directly from the sample history. A window that grows fills up one sample a step (the
+    samples older than the last window are gone)."""
+    from robofish.controller import Controller, ControllerSettings
+    law = Controller(3, ControllerSettings(), body_model(Fish(), Water()))
+    dt, inputs, unwrapped, kept = 0.02, np.zeros(21), [], 0
+    rng = np.random.default_rng(3)
+    frequencies = [1.0] * 300 + [0.4] * 400 + [2.5] * 300 + [0.0] * 700
+    for k, frequency in enumerate(frequencies):
+        yaw = 3.0 + 0.004 * k + 0.05 * math.sin(2 * math.pi * k * dt) + 0.001 * rng.standard_normal()
+        unwrapped.append(yaw)
+        inputs[5], inputs[12] = (yaw + math.pi) % (2 * math.pi) - math.pi, frequency    # as the body reports it
+        heading = law.step(k * dt, dt, inputs)[15]
+        window = round(1.0 / frequency / dt) if frequency > 0.1 else round(10.0 / dt)
+        kept = min(window, kept + 1)
+        assert heading == pytest.approx(np.mean(unwrapped[-kept:]), abs=1e-12), k
