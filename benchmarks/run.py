@@ -355,8 +355,9 @@ a Python loop, took {_probe(m)} s at the start and at the end of this benchmark.
 
 ## Every full run so far
 
-The same benchmark on the same machine at different times (benchmarks/history.jsonl): the
-trajectory's process time follows the machine's speed of the moment far more than the code.
+The same benchmark on the same machine at different times (benchmarks/history.jsonl), with the
+commit it measured: between runs of the same code the times follow the machine's speed of the
+moment (the probe); the step from 3.6-4.1 s to 1.6-1.7 s is this page's last six changes.
 
 {history_markdown()}
 
