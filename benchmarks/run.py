@@ -357,7 +357,7 @@ a Python loop, took {_probe(m)} s at the start and at the end of this benchmark.
 
 The same benchmark on the same machine at different times (benchmarks/history.jsonl), with the
 commit it measured: between runs of the same code the times follow the machine's speed of the
-moment (the probe); the step from 3.6-4.1 s to 1.6-1.7 s is this page's last six changes.
+moment (the probe); the step from 3.6-4.1 s to 1.6-1.7 s is the session-4 changes in the last table.
 
 {history_markdown()}
 
