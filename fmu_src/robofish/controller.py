@@ -71,6 +71,7 @@ YAW, TOTAL, TOTAL_ERROR, RING_START, RING_COUNT, PREVIOUS, HEADING_INTEGRAL, YAW
 INTEGRAL = slice(10, 16)
 STATE_SIZE = 16
 N_LAW_CONSTANTS = 9      # mode and the settings of modes 1-3, then the track constants
+OUTPUT_SIZE = 16         # tail frequency, undulation angle, bias, tau (6), error (6), heading
 
 
 class Controller:
@@ -91,7 +92,7 @@ class Controller:
         self.state = np.zeros(STATE_SIZE)
         self.state[SIGN] = 1.0
         self.ring = np.zeros(64)         # the yaw samples of the heading average, grown by `step`
-        self.outputs = np.empty(16)
+        self.outputs = np.empty(OUTPUT_SIZE)
 
     @property
     def integral(self) -> np.ndarray:
@@ -160,7 +161,7 @@ def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> f
 @entry("void(f8[::1], f8[::1], f8[::1], f8, f8, f8[::1], f8[::1])")
 def control_step(state, ring, inputs, t: float, dt: float, constants, out) -> None:
     """CONTROLLER_OUTPUTS of one sample at t [s] for a period dt [s] (module docstring)
-    into `out` (16), advancing `state` and `ring` in place (Controller); `constants` is
+    into `out` (OUTPUT_SIZE), advancing `state` and `ring` in place (Controller); `constants` is
     Controller.constants."""
     mode, start_time, turn_bias, zigzag_bias, threshold = constants[0], constants[1], constants[2], \
         constants[3], constants[4]

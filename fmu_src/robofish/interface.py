@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from .body import body_advance, body_output_values, body_output_values_into
-from .controller import ControllerSettings
+from .controller import OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE, ControllerSettings
 from .current import current_velocity
 from .jit import array, entry
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
@@ -79,6 +79,7 @@ CONTROLLER_OUTPUTS = ([("tail_frequency", "tail-beat frequency to the propulsion
                       + [(n, f"controller {d} on the body [{u}]") for n, d, u in FORCES]
                       + [(f"e_{n}", f"tracking error of {d}, reference - measured [{u}]") for n, d, u in ETA]
                       + [("heading", "yaw averaged over one tail-beat period, unwrapped [rad]")])
+assert len(CONTROLLER_OUTPUTS) == CONTROLLER_OUTPUT_SIZE, "controller.control_step writes these outputs"
 CURRENT_OUTPUTS = [("current_north", "current velocity, north [m/s]"),
                    ("current_east", "current velocity, east [m/s]"),
                    ("current_down", "current velocity, down [m/s]"),
