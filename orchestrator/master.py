@@ -90,6 +90,16 @@ class RunResult:
         return pd.DataFrame(self.columns)
 
 
+def result_columns(times: np.ndarray, data: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+    """RunResult.columns: "time" [s] first, then column i of the rows `data` as `names[i]`."""
+    return {"time": times, **{name: data[:, i] for i, name in enumerate(names)}}
+
+
+def flat_parameters(values: dict[str, dict[str, float]]) -> dict[str, float]:
+    """instance -> {variable: value} as {"instance.variable": value} (RunResult.parameters)."""
+    return {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
+
+
 @dataclass
 class _Instance:
     """One loaded FMU with its precomputed value references and buffers."""
@@ -414,11 +424,10 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             shutil.rmtree(unzip, ignore_errors=True)
     if status == "failed" and rows == 0:
         raise RunError(error)
-    table = {"time": row_ticks[:rows] * base, **{name: data[:rows, i] for i, name in enumerate(columns)}}
-    parameters = {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
-    return RunResult(columns=table, units=units, status=status, error=error, steps=steps, base_step=base,
+    return RunResult(columns=result_columns(row_ticks[:rows] * base, data[:rows], columns), units=units,
+                     status=status, error=error, steps=steps, base_step=base,
                      coupling=coupling, stop_time=stop_time, load_time_s=sim_start - load_start,
-                     simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=parameters,
+                     simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=flat_parameters(values),
                      instance_time_s={i.name: i.busy for i in instance_list})
 
 

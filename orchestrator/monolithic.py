@@ -33,7 +33,8 @@ from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust
 from robofish.propulsor import propulsor
 
 from .errors import RunError, UserError
-from .master import RunOptions, RunResult, _schedule, driven_series, resolve_parameters, timeline
+from .master import (RunOptions, RunResult, _schedule, driven_series, flat_parameters, resolve_parameters,
+                     result_columns, timeline)
 from .scenario import Scenario
 from .system import System
 
@@ -189,8 +190,7 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     except KeyboardInterrupt:
         status, error = "interrupted", "interrupted by the user (Ctrl-C)"
     data = np.array(rows, dtype=float).reshape(len(rows), len(columns))
-    table = {"time": np.array(times) * base, **{name: data[:, i] for i, name in enumerate(columns)}}
-    parameters = {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
-    return RunResult(columns=table, units=units, status=status, error=error, steps=steps, base_step=base,
+    return RunResult(columns=result_columns(np.array(times) * base, data, columns), units=units, status=status,
+                     error=error, steps=steps, base_step=base,
                      coupling="monolithic", stop_time=stop_time, load_time_s=0.0,
-                     simulation_time_s=time.perf_counter() - start, do_steps=0, parameters=parameters)
+                     simulation_time_s=time.perf_counter() - start, do_steps=0, parameters=flat_parameters(values))
