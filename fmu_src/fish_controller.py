@@ -22,6 +22,7 @@ class FishController(FishFmu):
         self.declare(CONTROLLER_INPUTS, CONTROLLER_OUTPUTS)
 
     def setup(self):
+        self.check_gait_commands()
         self.law = Controller(int(self.mode), self.record(ControllerSettings),
                               body_model(self.record(Fish), self.record(Water)))
         self.publish(initial_outputs(self.frequency, self.undulation_angle, self.psi))

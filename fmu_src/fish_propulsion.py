@@ -35,17 +35,11 @@ class FishPropulsion(FishFmu):
         self.state = self.model.initial_state()      # advanced in place by propulsion_step
         self.outputs = np.empty(len(PROPULSION_OUTPUTS))
         self.previous_nu_r, self.previous_step = self.values(RELATIVE), 0.0
-        self.check_commands()
+        self.check_gait_commands()
         self.publish(propulsion_outputs(self.model, self.state, self.values(RELATIVE), self.frequency))
 
-    def check_commands(self):
-        if not (math.isfinite(self.frequency) and self.frequency >= 0.0):
-            raise ValueError(f"input frequency must be >= 0 Hz, got {self.frequency!r}")
-        if not 0.0 <= self.undulation_angle < math.pi / 2:
-            raise ValueError(f"input undulation_angle must be in [0, pi/2) rad, got {self.undulation_angle!r}")
-
     def advance(self, current_time, step_size):
-        self.check_commands()
+        self.check_gait_commands()
         inputs = self.values(INPUTS)
         propulsion_step(self.state, inputs, self.previous_nu_r, self.previous_step, step_size,
                         substeps(step_size, self.max_substep), self.model.shape.scale_for(self.undulation_angle),

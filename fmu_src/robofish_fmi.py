@@ -5,10 +5,15 @@ its physics from the parameter values in `setup` (called at exitInitializationMo
 and advances in `advance`. Parameter records from `robofish.parameters` register
 themselves with their units and ranges, so an FMU cannot drift from the library.
 
-Errors: a parameter out of its range is logged with its name and raised at
-exitInitializationMode (pythonfmu then returns fmi2Fatal); an invalid input, an
-arithmetic error or an output that turns NaN or infinite during a step is logged and
-the step returns fmi2Discard.
+Errors (FMI status semantics; the FMI guard, fmu_src/guard, turns the worst status
+logged during a call into the call's status): nothing a host or a user can cause raises
+(pythonfmu would make it fmi2Fatal). A parameter out of its range at
+exitInitializationMode, an input that is invalid during a step, a variable set that is
+not of the call's type, an output or a fixed parameter set after initialisation: one
+message of status error naming the instance, variable, value and rule (fmi2Error). An
+arithmetic error or an output that turns NaN or infinite during a step: a message of
+status discard, and the step returns fmi2Discard (the host may retry a smaller step
+from a saved state).
 
 FMU state (canGetAndSetFMUstate, canSerializeFMUstate): pythonfmu's snapshot holds the
 registered variables only; each FMU names in STATE the attributes of its model that
@@ -25,11 +30,11 @@ import operator
 from typing import Any, Callable, Iterable
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from robofish.interface import COMMUNICATION_STEPS, EXTRA_PARAMETERS, RECORDS
+from robofish.interface import COMMUNICATION_STEPS, EXTRA_PARAMETERS, GAIT_COMMAND_RANGES, RECORDS, VARIABLE_RANGES
 from robofish.parameters import flatten, unflatten
 
 VERSION = "0.1.0"
@@ -68,9 +73,9 @@ class FishFmu(Fmi2Slave):
                                         getter=lambda i=i: self.output_values[i]))
         self.real_names = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
         self.output_key = [vr for vr, var in self.vars.items() if var.causality == Fmi2Causality.output]
-        self.real_name_lists: dict[tuple[int, ...], tuple[str, ...]] = {}
         self.set_key: list[int] | None = None         # the last set_real's value references, their names
         self.set_names: tuple[str, ...] = ()
+        self.set_initialised = False                  # and whether the FMU was initialised then
         self.get_key: list[int] | None = None         # the last get_real's value references, its reader
         self.get_reader: Callable[[], list[float]] = list
 
@@ -96,50 +101,121 @@ class FishFmu(Fmi2Slave):
 
     def publish(self, values: list[float]) -> None:
         """Set every output, in the order of `declare`, as the list `output_values` (the
-        outputs are no attributes: one list is what get_real serves); ValueError naming
-        the first output that is not finite (the outputs are set all the same, for the
-        host to see)."""
+        outputs are no attributes: one list is what get_real serves); FloatingPointError
+        naming the first output that is not finite (the outputs are set all the same, for
+        the host to see)."""
         self.output_values = values if type(values) is list else list(values)
         if not math.isfinite(sum(values)):      # a NaN or an infinity makes the sum so (an overflow too)
             name = next((n for n, v in zip(self.output_names, values) if not math.isfinite(v)), None)
             if name is not None:
-                raise ValueError(f"output {name} is not finite")
+                raise FloatingPointError(f"output {name} is not finite")
 
     # --- fast variable access (pythonfmu's loops cost about 1 us a variable) --------------
     # A host asks for the same value references every step: the last call's list is kept
     # and compared, and the outputs in their own order are one list copy.
     def get_real(self, vrs: list[int]) -> list[float]:
         if vrs != self.get_key:
+            problem = self._access_problem("fmi2GetReal", vrs, Real)
+            if problem:
+                self.log(problem, Fmi2Status.error)
+                return [math.nan] * len(vrs)
             self.get_key, self.get_reader = list(vrs), self._reader(vrs)
         return self.get_reader()
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        if vrs != self.set_key:
-            self.set_key, self.set_names = list(vrs), self._real_names_of(vrs)
+        if vrs != self.set_key or self.set_initialised is not self.initialised:
+            problem = self._access_problem("fmi2SetReal", vrs, Real, values)
+            if problem:
+                self.log(problem, Fmi2Status.error)
+                return
+            self.set_key, self.set_names = list(vrs), tuple(self.real_names[vr] for vr in vrs)
+            self.set_initialised = self.initialised
         self.__dict__.update(zip(self.set_names, values))
 
     def _reader(self, vrs: list[int]) -> Callable[[], list[float]]:
         """A function returning the values of the Real variables `vrs` as a list."""
         if vrs == self.output_key:
             return lambda: self.output_values.copy()
-        self._real_names_of(vrs)            # TypeError for a variable that is not Real
         getters = [self.vars[vr].getter for vr in vrs]
         return lambda: [get() for get in getters]
 
-    def _real_names_of(self, vrs: list[int]) -> tuple[str, ...]:
-        """Names of the Real variables `vrs` (cached); TypeError naming the first that is
-        not Real."""
-        key = tuple(vrs)
-        names = self.real_name_lists.get(key)
-        if names is None:
-            names = self.real_name_lists[key] = tuple(self._real_name(vr) for vr in key)
-        return names
+    # pythonfmu's getters and setters of the other types, checked the same way
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self._checked_get("fmi2GetInteger", vrs, Integer, 0) or super().get_integer(vrs)
 
-    def _real_name(self, vr: int) -> str:
-        """Attribute name of the Real variable with value reference `vr`; TypeError else."""
-        if vr not in self.real_names:
-            raise TypeError(f"Variable with valueReference={vr} is not of type Real!")
-        return self.real_names[vr]
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self._checked_get("fmi2GetBoolean", vrs, Boolean, False) or super().get_boolean(vrs)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        return self._checked_get("fmi2GetString", vrs, String, "") or super().get_string(vrs)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        if self._checked_set("fmi2SetInteger", vrs, Integer, values):
+            super().set_integer(vrs, values)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        if self._checked_set("fmi2SetBoolean", vrs, Boolean, values):
+            super().set_boolean(vrs, values)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        if self._checked_set("fmi2SetString", vrs, String, values):
+            super().set_string(vrs, values)
+
+    def _checked_get(self, call: str, vrs: list[int], kind: type, blank: Any) -> list | None:
+        """`blank` for each of `vrs` and an error logged if `call` may not read them, else None."""
+        problem = self._access_problem(call, vrs, kind)
+        if problem:
+            self.log(problem, Fmi2Status.error)
+            return [blank] * len(vrs)
+        return None
+
+    def _checked_set(self, call: str, vrs: list[int], kind: type, values: list) -> bool:
+        """True if `call` may set `vrs` to `values`; else an error logged."""
+        problem = self._access_problem(call, vrs, kind, values)
+        if problem:
+            self.log(problem, Fmi2Status.error)
+        return not problem
+
+    def _access_problem(self, call: str, vrs: list[int], kind: type, values: list | None = None) -> str | None:
+        """Why `call` may not read (`values` None) or set the variables `vrs`, None if it may:
+        a value reference unknown, a variable of another type than `kind`, an output set,
+        a fixed parameter set after initialisation."""
+        for i, vr in enumerate(vrs):
+            var = self.vars.get(vr)
+            shown = "" if values is None else f" to {values[i]!r}"
+            if var is None:
+                return f"{self.instance_name}: {call}: no variable has value reference {vr}"
+            if not isinstance(var, kind):
+                return (f"{self.instance_name}: {call}{shown}: variable {var.name} is of type "
+                        f"{type(var).__name__}, not {kind.__name__}")
+            if values is None:
+                continue
+            if var.causality == Fmi2Causality.output:
+                return f"{self.instance_name}: {call}{shown}: variable {var.name} is an output and cannot be set"
+            if var.variability == Fmi2Variability.fixed and self.initialised:
+                return (f"{self.instance_name}: {call}{shown}: parameter {var.name} is fixed: set it before "
+                        "fmi2ExitInitializationMode")
+        return None
+
+    def check_ranges(self) -> None:
+        """ValueError for the first parameter outside its range in VARIABLE_RANGES (the
+        records check their own parameters)."""
+        causality = {var.name: var.causality for var in self.vars.values()}
+        for name, (low, high) in VARIABLE_RANGES[type(self).__name__].items():
+            value = getattr(self, name)
+            if causality[name] == Fmi2Causality.parameter and not (
+                    (low is None or value >= low) and (high is None or value <= high)):
+                raise ValueError(f"parameter {name} must be in [{low}, {high}], got {value!r}")
+
+    def check_gait_commands(self) -> None:
+        """ValueError for a gait command input (frequency, undulation_angle) outside its
+        range (interface.GAIT_COMMAND_RANGES; the undulation angle excludes pi/2)."""
+        (f_low, _), (a_low, a_high) = GAIT_COMMAND_RANGES["frequency"], GAIT_COMMAND_RANGES["undulation_angle"]
+        if not (math.isfinite(self.frequency) and self.frequency >= f_low):
+            raise ValueError(f"input frequency must be >= {f_low:g} Hz, got {self.frequency!r}")
+        if not a_low <= self.undulation_angle < a_high:
+            raise ValueError(f"input undulation_angle must be in [{a_low:g}, {a_high:.6g}) rad, "
+                             f"got {self.undulation_angle!r}")
 
     def check_positive(self, name: str) -> None:
         """ValueError unless parameter `name` is a positive number of seconds."""
@@ -150,13 +226,13 @@ class FishFmu(Fmi2Slave):
     # --- lifecycle ----------------------------------------------------------------
     def exit_initialization_mode(self) -> None:
         try:
+            self.check_ranges()
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 self.setup()
             self.initialised = True
         except (ValueError, ArithmeticError) as error:
             self.log(f"{self.instance_name}: {error} at initialisation (check the parameters and start values)",
                      Fmi2Status.error)
-            raise
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         # No np.errstate here (2.5 us a step): the compiled kernels do not touch numpy's
@@ -165,7 +241,7 @@ class FishFmu(Fmi2Slave):
             self.advance(current_time, step_size)
         except ArithmeticError as error:
             self.log(f"{self.instance_name}: step to t = {current_time + step_size:g} s failed: {error} "
-                     "(state not finite)", Fmi2Status.error)
+                     "(state not finite)", Fmi2Status.discard)
             return False
         except ValueError as error:
             self.log(f"{self.instance_name}: {error} at t = {current_time + step_size:g} s", Fmi2Status.error)

@@ -6,8 +6,9 @@ adds the InitialUnknowns (every output, depending on everything), empty output
 dependencies (no direct feedthrough), the parameters' min and max from their records'
 ranges, and turns the "[unit]" that ends each variable description into an FMI `unit`
 with its `<UnitDefinitions>` entry and SI base units. The FMUs are built with
-canGetAndSetFMUstate and canSerializeFMUstate (robofish_fmi: FMU state), and their
-Python modules are named for the build (`_stage`).
+canGetAndSetFMUstate and canSerializeFMUstate (robofish_fmi: FMU state), their
+Python modules are named for the build (`_stage`), and the FMI guard (orchestrator.guard)
+is put in front of pythonfmu's Linux binary.
 An FMU whose sources have not changed since its last build is left as it is.
 `build_all` then writes `fish.ssp` beside the FMUs (orchestrator.ssp) and the whole fish
 as one FMU, FishRobot.fmu (orchestrator.container).
@@ -23,6 +24,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
+
+from .guard import SOURCE as GUARD_SOURCE, guard_members
 
 REPO = Path(__file__).resolve().parents[1]
 FMU_SRC = REPO / "fmu_src"
@@ -53,18 +56,21 @@ def source_hash(source: Path = FMU_SRC) -> str:
     for path in files:
         digest.update(path.relative_to(source).as_posix().encode())
         digest.update(path.read_bytes())
+    digest.update(GUARD_SOURCE.read_bytes())            # the FMI guard compiled into each FMU
     compiled = source / "robofish" / "_aot.tag"         # the compiled kernels, when built
     digest.update(compiled.read_bytes() if compiled.exists() else b"no compiled kernels")
     return digest.hexdigest()
 
 
 def parameter_ranges(kind: str) -> dict[str, tuple[float | None, float | None]]:
-    """(lowest, highest) of each parameter of FMU `kind` from its records' ranges
-    (robofish.parameters), None where open-ended. FMI's min and max are inclusive: an
+    """(lowest, highest) of each variable of FMU `kind` that has a range, None where
+    open-ended: the parameters from their records' ranges (robofish.parameters), the
+    others from robofish.interface.VARIABLE_RANGES. FMI's min and max are inclusive: an
     open bound (a length > 0) is written as the bound, and the FMU refuses the bound itself."""
-    from robofish.interface import RECORDS
+    from robofish.interface import RECORDS, VARIABLE_RANGES
     from robofish.parameters import flatten
-    return {name: (meta["lo"], meta["hi"]) for cls in RECORDS[kind] for name, _, meta in flatten(cls())}
+    ranges = {name: (meta["lo"], meta["hi"]) for cls in RECORDS[kind] for name, _, meta in flatten(cls())}
+    return {**ranges, **VARIABLE_RANGES[kind]}
 
 
 def patch_model_description(xml: bytes, ranges: dict[str, tuple[float | None, float | None]] | None = None
@@ -85,9 +91,10 @@ def patch_model_description(xml: bytes, ranges: dict[str, tuple[float | None, fl
             real.set("unit", unit)
             if unit not in units:
                 units.append(unit)
+        number = real if real is not None else var.find("Integer")
         for key, bound in zip(("min", "max"), (ranges or {}).get(var.get("name"), ())):
-            if real is not None and bound is not None:
-                real.set(key, repr(float(bound)))
+            if number is not None and bound is not None:
+                number.set(key, repr(float(bound)) if number is real else str(int(bound)))
     unknown = sorted(set(units) - BASE_UNITS.keys())
     if unknown:
         raise ValueError(f"no SI base units known for unit(s) {', '.join(unknown)}: add them to ssp.BASE_UNITS")
@@ -114,8 +121,10 @@ def _rewrite(fmu: Path, digest: str, kind: str) -> None:
     """Patch the model description of `fmu` (of FMU `kind`) in place and stamp the source hash."""
     with zipfile.ZipFile(fmu) as zin:
         members = {info.filename: zin.read(info) for info in zin.infolist()}
-    members["modelDescription.xml"] = patch_model_description(members["modelDescription.xml"], parameter_ranges(kind))
+    description = patch_model_description(members["modelDescription.xml"], parameter_ranges(kind))
+    members["modelDescription.xml"] = description
     members[HASH_NAME] = digest.encode()
+    members = guard_members(members, ElementTree.fromstring(description).get("guid"), kind)
     tmp = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
         for name, data in members.items():

@@ -1,51 +1,26 @@
-"""Physical-range checks of a run's settings before any FMU is loaded, with the same
-rules as the FMUs (the parameter records of robofish.parameters): a user sees one
-line naming the file line or option that set the value, and exit code 2."""
+"""Range checks of a run's settings before any step, against the FMUs' model
+descriptions: a value below a variable's `min` or above its `max` (written at build
+time from the parameter records' ranges, orchestrator.building) is one line naming the
+file line or option that set it, and exit code 2. What a model description cannot say
+(an open bound such as a length > 0, a rule across parameters) the FMU checks itself at
+fmi2ExitInitializationMode, and the master relays its error the same way; the master
+imports no physics to check."""
 from __future__ import annotations
 
 import math
-import re
-
-from robofish.controller import MODES
-from robofish.interface import EXTRA_PARAMETERS, RECORDS
-from robofish.parameters import flatten, unflatten
 
 from .errors import UserError
 
-NAMED = re.compile(r"parameter (\w+)")
-# inputs with a physical range: name -> (low, high (excluded), the range in words, SI unit)
-INPUT_LIMITS = {"frequency": (0.0, math.inf, ">= 0 Hz", "Hz"),
-                "undulation_angle": (0.0, math.pi / 2, "in [0, 90) deg, i.e. [0, pi/2) rad", "rad")}
 
-
-def check_parameters(kinds: dict[str, str], values: dict[str, dict[str, float]],
-                     origins: dict[str, dict[str, str]]) -> None:
-    """UserError for the first parameter of any instance outside its physical range."""
-    for inst, kind in kinds.items():
-        given, where = values.get(inst, {}), origins.get(inst, {})
-
-        def fail(name: str, message: str) -> None:
-            raise UserError(f"{where.get(name, 'default')}: {inst}.{message}")
-
-        for cls in RECORDS.get(kind, ()):
-            fields = {n: given.get(n, v) for n, v, _ in flatten(cls())}
-            try:
-                unflatten(cls, fields)
-            except ValueError as error:
-                named = NAMED.search(str(error))
-                name = named.group(1) if named else next(iter(fields))
-                fail(name, str(error).replace("parameter ", "", 1))
-        for name, _, _ in EXTRA_PARAMETERS.get(kind, []):
-            if name in given and not given[name] > 0.0:
-                fail(name, f"{name} must be > 0 s, got {given[name]:g}")
-        if kind == "FishController" and "mode" in given and int(given["mode"]) not in MODES:
-            fail("mode", f"mode must be one of {', '.join(f'{k} ({v})' for k, v in MODES.items())}, "
-                         f"got {int(given['mode'])}")
-
-
-def check_input(name: str, value: float, where: str) -> None:
-    """UserError if an input with a physical range (INPUT_LIMITS) gets a value outside it."""
-    if name in INPUT_LIMITS:
-        low, high, what, unit = INPUT_LIMITS[name]
-        if not low <= value < high:
-            raise UserError(f"{where}: {name} must be {what}, got {value:.6g} {unit}")
+def check_range(var, value: float, where: str) -> None:
+    """UserError if `value` [SI] is not finite or outside the min and max of `var` (an
+    fmpy ScalarVariable or one like it), `where` naming its origin and the variable."""
+    unit = f" {var.unit}" if var.unit and var.unit != "1" else ""
+    if not math.isfinite(value):
+        raise UserError(f"{where} must be a finite number, got {value}")
+    low = None if var.min is None else float(var.min)
+    high = None if var.max is None else float(var.max)
+    if low is not None and value < low:
+        raise UserError(f"{where} = {value:.10g}{unit} is below its minimum {low:.10g}{unit}")
+    if high is not None and value > high:
+        raise UserError(f"{where} = {value:.10g}{unit} is above its maximum {high:.10g}{unit}")

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 import shutil
 import signal
 import tempfile
@@ -35,11 +36,11 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi1 import calloc, free
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error)
+from fmpy.fmi1 import FMICallException, calloc, free
 
 from . import saved_state
-from .checks import check_input, check_parameters
+from .checks import check_range
 from .errors import RunError, UserError, suggest
 from .fmi_calls import FmiCalls
 from .scenario import COUPLINGS, Scenario, Series, Value
@@ -245,9 +246,9 @@ def _variable(instances: dict[str, _Instance], target: str, what: str):
 
 
 def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Value],
-                       driven: dict[str, str], kinds: dict[str, str]) -> dict[str, dict[str, float]]:
-    """instance -> {variable: SI value} for parameters and input start values, checked
-    against their physical ranges (checks.py)."""
+                       driven: dict[str, str]) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, str]]]:
+    """(instance -> {variable: SI value}, instance -> {variable: where it was set}) for
+    parameters and input start values, checked against their ranges (checks.py)."""
     resolved: dict[str, dict[str, float]] = {name: {} for name in instances}
     origins: dict[str, dict[str, str]] = {name: {} for name in instances}
     for target, value in parameters.items():
@@ -269,11 +270,10 @@ def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Va
             if var.type == "Integer":
                 if number != int(number):
                     raise UserError(f"{value.origin}: {full} is an integer, got {number:g}")
-            check_input(var.name, number, f"{value.origin}: {full}") if var.causality == "input" else None
+            check_range(var, number, f"{value.origin}: {full}")
             resolved[inst.name][var.name] = number
             origins[inst.name][var.name] = value.origin
-    check_parameters(kinds, resolved, origins)
-    return resolved
+    return resolved, origins
 
 
 def driven_series(scenario: Scenario, options: RunOptions) -> list[Series]:
@@ -289,7 +289,7 @@ def _schedule(series: Series, var, step: float, count: int) -> np.ndarray:
     values = np.array([convert(series.origin + f": {series.target}", v, series.unit, var.unit)
                        for v in series.values])
     for value, line in zip(values, series.lines):
-        check_input(var.name, float(value), f"{line}: column {series.target}")
+        check_range(var, float(value), f"{line}: column {series.target}")
     times = np.arange(count) * step
     if series.linear:
         held = np.interp(times, series.times, values)
@@ -337,7 +337,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         inst.step = steps[inst.name]
         inst.ratio = int(round(inst.step / base))
     driven = system.driven_inputs()
-    values = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven, system.kinds())
+    values, origins = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven)
 
     # signal vector: every output of every instance, in system order
     columns, units, offset = [], {"time": "s"}, 0
@@ -398,7 +398,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                                    list(reals.values()) + list(first.values()))
             if ints:
                 inst.slave.setInteger([inst.variables[n].valueReference for n in ints], [int(v) for v in ints.values()])
-            _call(inst, "exitInitializationMode", 0.0, inst.slave.exitInitializationMode)
+            _initialise(inst, origins[inst.name])
         plan = [_StepPlan(inst, inst.in_vrs + scheduled_vrs[inst.name], signal, base) for inst in instance_list]
         for step in plan:                       # the initial outputs, into signal
             if step.calls.get_outputs() > FMI_WARNING:
@@ -535,6 +535,20 @@ def _call(inst: _Instance, what: str, t: float, fn) -> None:
         fn()
     except Exception as error:
         raise RunError(f"{inst.name}: {what} failed at t = {t:g} s: {_one_line(inst.messages) or error}") from None
+
+
+def _initialise(inst: _Instance, origins: dict[str, str]) -> None:
+    """fmi2ExitInitializationMode; the FMU's refusal of its settings (fmi2Error) as a
+    UserError led by where the parameter it names was set, any other failure a RunError."""
+    try:
+        inst.slave.exitInitializationMode()
+    except FMICallException as error:
+        detail = _one_line(inst.messages) or str(error)
+        if error.status != fmi2Error:
+            raise RunError(f"{inst.name}: exitInitializationMode failed: {detail}") from None
+        named = [name for name in origins if re.search(rf"\b{name}\b", detail)]
+        where = origins[named[0]] if named else ", ".join(sorted(set(origins.values()))) or "the defaults"
+        raise UserError(f"{where}: {detail}") from None
 
 
 def _one_line(messages: list[str]) -> str:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import re
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -32,6 +32,7 @@ from robofish.current import gauss_markov_step
 from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water, flatten, unflatten
 from robofish.propulsor import propulsor, turning_force
 
+from .building import parameter_ranges
 from .errors import RunError, UserError
 from .master import (RunOptions, RunResult, _schedule, driven_series, flat_parameters, resolve_parameters,
                      result_columns, timeline)
@@ -58,6 +59,8 @@ class Variable:
     unit: str | None
     start: float | None
     valueReference: int = 0
+    min: float | None = None
+    max: float | None = None
 
 
 def _unit(description: str) -> str | None:
@@ -66,7 +69,8 @@ def _unit(description: str) -> str | None:
 
 
 def interface_variables(kind: str) -> dict[str, Variable]:
-    """The variables of component `kind`, from robofish.interface (as its FMU declares them)."""
+    """The variables of component `kind`, from robofish.interface, with the ranges its
+    FMU's model description has (as its FMU declares them)."""
     rows = []
     for cls in interface.RECORDS[kind]:
         rows += [Variable(n, "parameter", "Real", m["unit"], v) for n, v, m in flatten(cls())]
@@ -74,15 +78,45 @@ def interface_variables(kind: str) -> dict[str, Variable]:
     rows += [Variable(n, "parameter", "Integer", "1", s) for n, s, d in INTEGERS.get(kind, [])]
     rows += [Variable(n, "input", "Real", _unit(d), s) for n, s, d in INPUTS[kind]]
     rows += [Variable(n, "output", "Real", _unit(d), None) for n, d in OUTPUTS[kind]]
-    return {v.name: v for v in rows}
+    ranges = parameter_ranges(kind)
+    return {v.name: replace(v, min=ranges.get(v.name, (None, None))[0], max=ranges.get(v.name, (None, None))[1])
+            for v in rows}
 
 
 def resolve_without_fmus(system: System, parameters: dict) -> tuple[dict, dict[str, dict[str, float]]]:
     """(instances with their interface variables, instance -> {variable: SI value}): the
-    master's parameter resolution and checks, with robofish.interface for the FMUs."""
+    master's parameter resolution and range checks, with robofish.interface for the
+    FMUs, then the rules the FMUs check at initialisation (`check_records`)."""
     instances = {name: SimpleNamespace(name=name, variables=interface_variables(kind))
                  for name, kind in system.kinds().items()}
-    return instances, resolve_parameters(instances, parameters, system.driven_inputs(), system.kinds())
+    values, origins = resolve_parameters(instances, parameters, system.driven_inputs())
+    check_records(system.kinds(), values, origins)
+    return instances, values
+
+
+NAMED = re.compile(r"parameter (\w+)")
+
+
+def check_records(kinds: dict[str, str], values: dict[str, dict[str, float]],
+                  origins: dict[str, dict[str, str]]) -> None:
+    """UserError for the first parameter any instance's records refuse (an open bound, a
+    rule across parameters), as the FMU would at initialisation, led by its origin."""
+    for inst, kind in kinds.items():
+        given, where = values.get(inst, {}), origins.get(inst, {})
+
+        def fail(name: str, message: str) -> None:
+            raise UserError(f"{where.get(name, 'default')}: {inst}.{message}")
+
+        for cls in interface.RECORDS.get(kind, ()):
+            fields = {n: given.get(n, v) for n, v, _ in flatten(cls())}
+            try:
+                unflatten(cls, fields)
+            except ValueError as error:
+                named = NAMED.search(str(error))
+                fail(named.group(1) if named else next(iter(fields)), str(error).replace("parameter ", "", 1))
+        for name, _, _ in interface.EXTRA_PARAMETERS.get(kind, []):
+            if name in given and not given[name] > 0.0:
+                fail(name, f"{name} must be > 0 s, got {given[name]:g}")
 
 
 def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None) -> RunResult:

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 
@@ -75,10 +76,11 @@ def test_a_failed_rerun_leaves_no_older_results_beside_its_summary(fmu_dir, tmp_
     common = ("--fmu-dir", str(fmu_dir), "--out", str(out), "--stop-time", "2")
     assert run("run", "forward", *common)[0] == 0
     assert (out / "results.csv").exists() and list(out.glob("*.png")) and (out / "report.html").exists()
-    code, _ = run("run", "forward", "--set", "body.u_0=1e200", *common)
+    code, _ = run("run", "forward", "--set", "body.u_0=1e100", *common)      # blows up in the first step
     assert code == 1
     assert json.loads((out / "summary.json").read_text())["status"] == "failed"
-    assert not (out / "results.csv").exists() and not list(out.glob("*.png")) and not (out / "report.html").exists()
+    assert not list(out.glob("*.png")) and not (out / "report.html").exists()
+    assert pd.read_csv(out / "results.csv").iloc[:, 0].tolist() == [0.0]      # the failed run's, not the old 2 s
 
 
 @pytest.fixture

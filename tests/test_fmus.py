@@ -11,6 +11,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from fmi_host import ERROR, Host
 from orchestrator.building import FMU_SRC, SCRIPTS, build_all, patch_model_description
 
 
@@ -119,14 +120,15 @@ def test_get_real_of_any_variables_agrees_with_the_output_list(fmus):
                                               ("FishController", {"mode": 9}, "mode"),
                                               ("FishCurrent", {"gm_time_constant": 0.0}, "gm_time_constant")])
 def test_invalid_parameters_give_an_fmi_error_naming_the_parameter(fmus, fmu, start, name):
-    messages = []
-
-    def logger(env, instance, status, category, message):
-        messages.append(message.decode())
-
-    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
-        fmpy.simulate_fmu(str(fmus[fmu]), stop_time=1.0, start_values=start, logger=logger, debug_logging=True)
-    assert any(name in m for m in messages), messages
+    inst = Host(fmus[fmu].parent, fmu)
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    for variable, value in start.items():
+        setter = inst.slave.setInteger if variable == "mode" else inst.slave.setReal
+        setter([inst.vr[variable]], [value])
+    assert inst.status("exitInitializationMode") == ERROR
+    assert name in inst.last()[2], inst.log
+    inst.free()
 
 
 def test_patch_adds_initial_unknowns_and_units():

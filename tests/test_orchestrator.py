@@ -127,8 +127,9 @@ def test_a_run_that_diverges_keeps_its_results_and_says_so(tmp_path, fmu_dir):
 def test_a_run_that_fails_at_initialisation_says_why_in_one_line(tmp_path, fmu_dir):
     out = tmp_path / "run"
     done = cli("run", "forward", "--set", "body.u_0=1e200", "--fmu-dir", str(fmu_dir), "--out", str(out))
-    assert done.returncode == 1 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
-    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
+    assert done.returncode == 2 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert done.stderr.startswith("orchestrator: error: --set: body: output speed is not finite at initialisation")
+    assert [p.name for p in out.iterdir()] == [".lock"]      # refused before any step: nothing written
 
 
 def test_list_names_every_scenario_with_its_description():

@@ -31,13 +31,17 @@ def cli(*args, cwd=REPO):
 
 BAD_INPUTS = [
     (["run", "nosuch"], 2, "no such scenario file"),
-    (["run", "forward", "--set", "body.body_radius=-0.01"], 2, "body.body_radius must be > 0 m"),
+    (["run", "forward", "--set", "body.body_radius=-0.01"], 2, "body.body_radius = -0.01 m is below its minimum 0 m"),
+    (["run", "forward", "--set", "body.body_radius=0"], 2, "--set: body: parameter body_radius must be > 0 m"),
     (["run", "forward", "--set", "*.body_radius=0.3"], 2, "must be smaller than half the hull length"),
     (["run", "forward", "--set", "*.density=0"], 2, "density must be > 0 kg/m3"),
-    (["run", "forward", "--set", "*.link_3_length=-0.02"], 2, "link_3_length must be > 0 m"),
-    (["run", "forward", "--set", "controller.frequency=-1"], 2, "frequency must be >= 0 Hz"),
-    (["run", "forward", "--set", "controller.undulation_angle [deg]=90"], 2, "undulation_angle must be in [0, 90)"),
-    (["run", "forward", "--set", "controller.mode=7"], 2, "mode must be one of"),
+    (["run", "forward", "--set", "*.link_3_length=-0.02"], 2, "link_3_length = -0.02 m is below its minimum 0 m"),
+    (["run", "forward", "--set", "controller.frequency=-1"], 2, "frequency = -1 Hz is below its minimum 0 Hz"),
+    (["run", "forward", "--set", "controller.undulation_angle [deg]=90"], 2, "undulation_angle must be in [0, 1.5708)"),
+    (["run", "forward", "--set", "controller.undulation_angle [deg]=91"], 2, "is above its maximum 1.570796327 rad"),
+    (["run", "forward", "--set", "controller.mode=7"], 2, "controller.mode = 7 is above its maximum 4"),
+    (["run", "forward", "--set", "current.gm_seed=-5"], 2, "current.gm_seed = -5 is below its minimum 0"),
+    (["run", "forward", "--set", "current.gm_seed=1e30"], 2, "current.gm_seed = 1e+30 is above its maximum 2147483647"),
     (["run", "forward", "--set", "body.max_substep=0"], 2, "max_substep must be > 0 s"),
     (["run", "forward", "--set", "body.body_radius"], 2, "is not NAME=VALUE"),
     (["run", "forward", "--set", "bdy.body_radius=0.04"], 2, "did you mean body"),
@@ -165,7 +169,7 @@ def test_fish_drawn_from_the_documented_ranges_swim_60_s_with_finite_states(fmu_
     try:
         result = simulate(fish_system(), scenario, fmu_dir, options)
     except UserError as error:                    # b >= a and the like: refused before running
-        assert "must be" in str(error)
+        assert "must be" in str(error) or "its minimum" in str(error) or "its maximum" in str(error)
         return
     assert result.status == "ok", result.error
     assert np.isfinite(result.frame.to_numpy()).all()

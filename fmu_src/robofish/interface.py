@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from .body import body_advance, body_output_values, body_output_values_into, mass_inverse
-from .controller import OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE, ControllerSettings
+from .controller import MODES, OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE, ControllerSettings
 from .current import current_velocity
 from .jit import array, entry
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
@@ -39,6 +39,18 @@ EXTRA_PARAMETERS = {
 # orchestrator's default and the SSP's step-size hint): the current changes over
 # minutes, the controller samples at 50 Hz, tail and body exchange forces at 100 Hz.
 COMMUNICATION_STEPS = {"FishCurrent": 0.1, "FishController": 0.02, "FishPropulsion": 0.01, "FishBody": 0.01}
+# Ranges (lowest, highest; None where open) of the variables beyond the records'
+# parameters, which the records' ranges cover: written into each modelDescription as
+# min and max, and the FMUs refuse a value outside them. FMI's bounds are inclusive;
+# where a rule excludes its bound (a step > 0 s, an angle < pi/2 rad), the FMU refuses
+# the bound itself.
+POSITIVE_STEP = (0.0, None)
+GAIT_COMMAND_RANGES = {"frequency": (0.0, None), "undulation_angle": (0.0, math.pi / 2)}
+VARIABLE_RANGES = {
+    "FishBody": {"max_substep": POSITIVE_STEP},
+    "FishPropulsion": {"max_substep": POSITIVE_STEP, **GAIT_COMMAND_RANGES},
+    "FishController": {"mode": (min(MODES), max(MODES)), **GAIT_COMMAND_RANGES},
+    "FishCurrent": {"gm_seed": (0, 2**31 - 1)}}
 MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track [1]"
 SEED_DESCRIPTION = "seed of the Gauss-Markov noise [1]"
 
