@@ -39,11 +39,30 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+POINTS = 2000       # buckets of a drawn time history (a figure is 900 px wide)
+
+
+def envelope(t: np.ndarray, y: np.ndarray, buckets: int = POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) thinned for drawing: in each of `buckets` runs of samples its lowest and its
+    highest, in their order, so that a long run's oscillation is drawn as its band (every
+    extreme kept) at the cost of a short one's; the samples as they are when fewer."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if len(y) <= 2 * buckets:
+        return t, y
+    size = -(-len(y) // buckets)
+    pad = size * buckets - len(y)
+    runs = np.concatenate([y, np.full(pad, y[-1])]).reshape(buckets, size)
+    start = np.arange(buckets) * size
+    low, high = start + np.nanargmin(runs, axis=1), start + np.nanargmax(runs, axis=1)
+    picks = np.minimum(np.sort(np.stack([low, high], axis=1), axis=1).ravel(), len(y) - 1)
+    return t[picks], y[picks]
+
+
 def _history(frame, out: Path, name: str, title: str, series: list[tuple[str, str, float]], ylabel: str) -> Path:
     """One figure of time histories: series are (column, label, scale to the unit shown)."""
     fig, ax = plt.subplots(figsize=(9, 4))
     for column, label, scale in series:
-        ax.plot(frame["time"], frame[column] * scale, lw=0.9, label=label)
+        ax.plot(*envelope(frame["time"].to_numpy(), frame[column].to_numpy() * scale), lw=0.9, label=label)
     ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
     ax.grid(True)
     ax.legend(loc="best")
@@ -66,8 +85,8 @@ def histories(frame, summary: dict, out: Path) -> list[Path]:
     for kind, names, unit, fig_no in (("forces", "XYZ", "N", 20), ("moments", "KMN", "N m", 21)):
         fig, ax = plt.subplots(figsize=(9, 4))
         for n in names:
-            total = frame[f"propulsion.{n}"] + frame[f"controller.{n}"]
-            ax.plot(frame["time"], total, lw=0.8, label=f"{n} (tail + controller)")
+            total = frame[f"propulsion.{n}"].to_numpy() + frame[f"controller.{n}"].to_numpy()
+            ax.plot(*envelope(frame["time"].to_numpy(), total), lw=0.8, label=f"{n} (tail + controller)")
         ax.set(xlabel="time [s]", ylabel=f"{kind[:-1]} [{unit}]", title=f"Body {kind} (Fig. {fig_no})")
         ax.grid(True)
         ax.legend(loc="best")
@@ -169,9 +188,10 @@ def zigzag(frame, summary: dict, out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(9, 4))
     yaw = np.degrees(unwrapped_yaw(frame))
     course = np.degrees(heading(frame))
-    ax.plot(frame["time"], yaw - yaw[0], lw=0.6, alpha=0.6, label="yaw change")
-    ax.plot(frame["time"], course - course[0], lw=1.5, label="heading change (tail-beat mean)")
-    ax.plot(frame["time"], np.degrees(frame["controller.tail_bias"]), label="tail bias")
+    t = frame["time"].to_numpy()
+    ax.plot(*envelope(t, yaw - yaw[0]), lw=0.6, alpha=0.6, label="yaw change")
+    ax.plot(*envelope(t, course - course[0]), lw=1.5, label="heading change (tail-beat mean)")
+    ax.plot(*envelope(t, np.degrees(frame["controller.tail_bias"].to_numpy())), label="tail bias")
     ax.set(xlabel="time [s]", ylabel="angle [deg]", title="20/20 zig-zag: yaw and tail bias (Figs. 24-25)")
     ax.grid(True)
     ax.legend()

@@ -120,24 +120,48 @@ def _arrow_column(values) -> pyarrow.Array:
                                                                        pyarrow.py_buffer(values)])
 
 
+READ_CHUNK = 8192          # rows parsed at a time by read_results
+
+
 def read_results(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
-    """A results.csv as (frame with bare names, name -> unit)."""
+    """A results.csv as (frame with bare names, name -> unit), every column float64. The
+    rows are parsed in chunks into one array (the frame's memory, about 8 bytes a value,
+    plus a chunk: pandas' one-piece parse took three times the frame). UserError naming
+    the file if it is missing, not a results CSV, or its first column is not time."""
     import pandas as pd
     path = Path(path)
     if path.is_dir():
         path = path / "results.csv"
     try:
-        frame = pd.read_csv(path)
+        with open(path, "rb") as f:
+            rows = sum(block.count(b"\n") for block in iter(lambda: f.read(1 << 20), b"")) - 1
+        chunks = pd.read_csv(path, dtype=np.float64, chunksize=READ_CHUNK)
+        header, values, filled = [], None, 0
+        for chunk in chunks:
+            if values is None:
+                header = list(chunk.columns)
+                values = np.empty((max(rows, len(chunk)), len(header)))
+            if filled + len(chunk) > len(values):          # a last line without its newline
+                values = np.concatenate([values, np.empty((filled + len(chunk) - len(values), len(header)))])
+            values[filled:filled + len(chunk)] = chunk.to_numpy()
+            filled += len(chunk)
     except FileNotFoundError:
         raise UserError(f"{path}: no results file") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as error:
-        raise UserError(f"{path}: not a results CSV ({error})") from None
-    names, units = {}, {}
-    for column in frame.columns:
+    except IsADirectoryError:
+        raise UserError(f"{path}: is a folder, not a results file") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as error:
+        raise UserError(f"{path}: not a results CSV ({' '.join(str(error).split())[:200]})") from None
+    if values is None:
+        raise UserError(f"{path}: not a results CSV (no rows)")
+    names, units = [], {}
+    for column in header:
         match = HEADER.match(column)
         name, unit = (match.group(1), match.group(2)) if match else (column, "1")
-        names[column], units[name] = name, unit
-    return frame.rename(columns=names), units
+        names.append(name)
+        units[name] = unit
+    if names[0] != "time":
+        raise UserError(f"{path}: the first column must be time [s], got '{header[0]}'")
+    return pd.DataFrame(values[:filled], columns=names, copy=False), units
 
 
 def write_summary(out_dir: Path, summary: dict) -> Path:

@@ -65,9 +65,10 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
         **base,
     }
     summary.update(compute(result.columns, scenario.metrics) if result.status == "ok" else {})
+    del result                        # the figures read results.csv: its memory is not needed twice
     try:
         write_summary(out_dir, summary)
-        if plots and result.status == "ok":
+        if plots and summary["status"] == "ok":
             from .plots import all_figures
             from .report import write_report
             all_figures(out_dir)

@@ -158,3 +158,18 @@ def test_a_sweep_that_cannot_be_run_is_refused_in_one_line_at_once(fmu_dir, tmp_
                     "--stop-time", "1", *options)
     assert code == 2 and err.count("\n") == 1 and message in err and "Traceback" not in err, err
     assert not (tmp_path / "sweep" / "sweep.csv").exists()
+
+
+@pytest.mark.parametrize("command", ["plot", "animate", "render-video"])
+@pytest.mark.parametrize("content, message", [
+    ("foo [s],body.x [m]\n0,1\n1,2\n", "the first column must be time [s], got 'foo [s]'"),
+    ("", "not a results CSV"),
+    ("time [s],body.x [m]\n0,abc\n", "not a results CSV")])
+def test_drawing_a_results_file_without_time_or_numbers_is_one_line(tmp_path, command, content, message):
+    """Item 11: a KeyError traceback on main."""
+    (tmp_path / "results.csv").write_text(content)
+    (tmp_path / "summary.json").write_text("{}")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code, err = run(command, str(tmp_path))
+    assert code == 2 and err.count("\n") == 1 and message in err and "Traceback" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
