@@ -23,9 +23,7 @@ from __future__ import annotations
 import functools
 import math
 import re
-import shutil
 import signal
-import tempfile
 import threading
 import time
 from time import perf_counter
@@ -34,7 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error)
 from fmpy.fmi1 import FMICallException, calloc, free
@@ -43,6 +41,7 @@ from . import saved_state
 from .checks import check_range
 from .errors import RunError, UserError, suggest
 from .fmi_calls import FmiCalls
+from .fmu_cache import unpacked
 from .scenario import COUPLINGS, Scenario, Series, Value
 from .system import System
 from .units import convert
@@ -372,15 +371,12 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     row_ticks = np.zeros(n_rows, dtype=np.int64)
     signal = np.zeros(len(columns))       # every FMU's latest outputs
     published = np.zeros(len(columns))    # Jacobi: the outputs of the steps that have ended
-    unzip_dirs, status, error, rows, do_steps = [], "ok", None, 0, 0
+    status, error, rows, do_steps = "ok", None, 0, 0
     sim_start = load_start
     stop = _InterruptFlag()
     try:
         for inst in instance_list:
-            unzip = tempfile.mkdtemp(prefix=f"robofish_{inst.name}_")
-            unzip_dirs.append(unzip)
-            extract(paths[inst.name], unzip)
-            inst.slave = FMU2Slave(guid=inst.md.guid, unzipDirectory=unzip,
+            inst.slave = FMU2Slave(guid=inst.md.guid, unzipDirectory=str(unpacked(paths[inst.name])),
                                    modelIdentifier=inst.md.coSimulation.modelIdentifier, instanceName=inst.name)
             callbacks = fmi2CallbackFunctions()
             callbacks.logger = _logger(inst.messages)
@@ -465,8 +461,6 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         stop.restore()
         sim_end = time.perf_counter()
         _shutdown(instance_list)
-        for unzip in unzip_dirs:
-            shutil.rmtree(unzip, ignore_errors=True)
     if status == "failed" and rows == 0:
         raise RunError(error)
     return RunResult(columns=result_columns(row_ticks[:rows] * base, data[:rows], columns), units=units,

@@ -151,23 +151,10 @@ def point_key(scenario_text: str, options: dict, point: dict) -> str:
 
 
 # --- the worker side ------------------------------------------------------------------
-_FMU_CACHE: dict[str, Path] = {}
-
-
-def _fmu_folder(fmus: dict[str, bytes]) -> Path:
-    """The FMUs written once per worker process (keyed by their content)."""
-    digest = hashlib.sha256(b"".join(fmus[k] for k in sorted(fmus))).hexdigest()[:16]
-    if digest not in _FMU_CACHE:
-        folder = Path(tempfile.mkdtemp(prefix=f"robofish_sweep_fmus_{digest}_"))
-        for name, data in fmus.items():
-            (folder / name).write_bytes(data)
-        _FMU_CACHE[digest] = folder
-    return _FMU_CACHE[digest]
-
-
 def run_point(index: int, key: str, scenario_name: str, scenario_text: str, options: dict, point: dict,
               axes: dict[str, tuple[str, str | None]], fmus: dict[str, bytes], keep: str | None) -> dict:
     """One sweep point in this worker process; always returns its row."""
+    from .fmu_cache import stored_archives
     from .master import RunOptions, simulate
     from .metrics import compute
     from .system import fish_system
@@ -183,7 +170,7 @@ def run_point(index: int, key: str, scenario_name: str, scenario_text: str, opti
         parameters.update({axes[c][0]: Value(v, axes[c][1], "sweep") for c, v in point.items()})
         run_options = RunOptions(stop_time=options["stop_time"], coupling=options["coupling"],
                                  steps=options["steps"], parameters=parameters)
-        result = simulate(fish_system(), scenario, _fmu_folder(fmus), run_options)
+        result = simulate(fish_system(), scenario, stored_archives(fmus), run_options)
         row["status"], row["error"] = result.status, result.error
         row["simulated_time_s"] = float(result.columns["time"][-1])
         if result.status == "ok":

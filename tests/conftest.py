@@ -2,12 +2,29 @@
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
 from orchestrator.building import build_all
 from orchestrator.cli import main
+
+
+@pytest.fixture(scope="session", autouse=True)
+def scratch_folders(tmp_path_factory):
+    """The system's temporary folder inside pytest's own (hosts such as ecospy leave their
+    unpacked SSPs behind), for this process and its children."""
+    saved = os.environ.get("TMPDIR")
+    os.environ["TMPDIR"] = str(tmp_path_factory.mktemp("tmp"))
+    tempfile.tempdir = None
+    yield
+    if saved is None:
+        os.environ.pop("TMPDIR")
+    else:
+        os.environ["TMPDIR"] = saved
+    tempfile.tempdir = None
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -71,6 +71,27 @@ def test_sigterm_mid_run_keeps_what_was_simulated_and_cleans_up(fmu_dir, tmp_pat
     assert list(scratch.iterdir()) == [] and leftovers(out) == []
 
 
+def test_sigkill_mid_run_leaves_nothing_in_the_temporary_folder_and_the_fmus_unpacked_once(fmu_dir, tmp_path):
+    """Item 4: each kill left four 1.7 MB robofish_<instance>_* folders in the temporary
+    folder; the FMUs are now unpacked once into the cache (orchestrator.fmu_cache)."""
+    scratch, cache = tmp_path / "scratch", tmp_path / "cache"
+    scratch.mkdir()
+    env = {"TMPDIR": str(scratch), "ROBOFISH_CACHE_DIR": str(cache)}
+    for attempt in range(2):
+        out = tmp_path / f"run{attempt}"
+        child = start("run", "forward", "--stop-time", "3000", "--fmu-dir", str(fmu_dir), "--no-plots", "--quiet",
+                      "--out", str(out), env=env)
+        wait_for(out / ".lock")
+        time.sleep(3.0)
+        child.kill()
+        child.communicate(timeout=60)
+        assert child.returncode == -signal.SIGKILL
+        assert list(scratch.iterdir()) == []
+    entries = sorted(p.name for p in (cache / "fmus").iterdir())
+    assert [e.rsplit("-", 1)[0] for e in entries] == ["FishBody", "FishController", "FishCurrent", "FishPropulsion"]
+    assert all((cache / "fmus" / e / ".complete").exists() for e in entries)
+
+
 def test_a_failed_rerun_leaves_no_older_results_beside_its_summary(fmu_dir, tmp_path):
     out = tmp_path / "run"
     common = ("--fmu-dir", str(fmu_dir), "--out", str(out), "--stop-time", "2")
