@@ -210,9 +210,9 @@ class FishFmu(Fmi2Slave):
     def check_gait_commands(self) -> None:
         """ValueError for a gait command input (frequency, undulation_angle) outside its
         range (interface.GAIT_COMMAND_RANGES; the undulation angle excludes pi/2)."""
-        (f_low, _), (a_low, a_high) = GAIT_COMMAND_RANGES["frequency"], GAIT_COMMAND_RANGES["undulation_angle"]
-        if not (math.isfinite(self.frequency) and self.frequency >= f_low):
-            raise ValueError(f"input frequency must be >= {f_low:g} Hz, got {self.frequency!r}")
+        (f_low, f_high), (a_low, a_high) = GAIT_COMMAND_RANGES["frequency"], GAIT_COMMAND_RANGES["undulation_angle"]
+        if not f_low <= self.frequency <= f_high:
+            raise ValueError(f"input frequency must be in [{f_low:g}, {f_high:g}] Hz, got {self.frequency!r}")
         if not a_low <= self.undulation_angle < a_high:
             raise ValueError(f"input undulation_angle must be in [{a_low:g}, {a_high:.6g}) rad, "
                              f"got {self.undulation_angle!r}")

@@ -282,10 +282,39 @@ def command_sweep(args: argparse.Namespace) -> int:
 def command_gui(args: argparse.Namespace) -> int:
     import uvicorn
     from .gui.app import create_app
-    app = create_app(SCENARIO_DIR, _fmu_dir(args), Path(args.runs))
+    from .gui.access import is_wildcard
+    if not 1 <= args.port <= 65535:
+        raise UserError(f"--port must be in 1-65535, got {args.port}")
+    if args.max_runs is not None and args.max_runs < 1:
+        raise UserError(f"--max-runs must be >= 1, got {args.max_runs}")
+    listening = _listening_socket(args.host, args.port)
+    app = create_app(SCENARIO_DIR, _fmu_dir(args), Path(args.runs), host=args.host, port=args.port,
+                     allow_hosts=args.allow_host, max_running=args.max_runs)
+    if is_wildcard(args.host):
+        print(f"warning: --host {args.host} opens the designer to every machine that can reach this one: anyone "
+              "there can start runs and read their results", file=sys.stderr)
     print(f"RoboFish fish designer on http://{args.host}:{args.port}/  (Ctrl-C stops it)", flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    config = uvicorn.Config(app, log_level="warning")
+    uvicorn.Server(config).run(sockets=[listening])
     return 0
+
+
+def _listening_socket(host: str, port: int):
+    """A socket bound to host:port (before anything is printed); UserError when the port
+    is taken or the address is not this machine's."""
+    import errno
+    import socket
+    family = socket.AF_INET6 if ":" in host.strip("[]") else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host.strip("[]"), port))
+    except OSError as error:
+        sock.close()
+        reason = "is in use (another designer or program listens there)" if error.errno == errno.EADDRINUSE else error.strerror
+        raise UserError(f"--host {host} --port {port}: {reason}") from None
+    sock.listen(128)
+    return sock
 
 
 def command_env(args: argparse.Namespace) -> int:
@@ -411,6 +440,9 @@ def build_parser() -> argparse.ArgumentParser:
     gui.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     gui.add_argument("--runs", default=str(Path("runs") / "gui"), help="folder for the page's runs (default runs/gui/)")
     gui.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
+    gui.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                     help="a further host name the page may be reached at (e.g. the machine's name with --host 0.0.0.0)")
+    gui.add_argument("--max-runs", type=int, help="runs at once (default: one per processor; 16 more may wait)")
     gui.set_defaults(func=command_gui)
     env = sub.add_parser("env", help="print the shell lines a C/C++ host needs to load the FMUs")
     env.set_defaults(func=command_env)

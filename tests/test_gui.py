@@ -5,17 +5,14 @@ from __future__ import annotations
 
 import json
 import os
-import socket
-import threading
 import time
 import urllib.request
 from pathlib import Path
 
 import pytest
-import uvicorn
 from playwright.sync_api import expect, sync_playwright
 
-from orchestrator.gui.app import create_app
+from gui_server import serving
 
 REPO = Path(__file__).resolve().parents[1]
 ARTIFACTS = Path(os.environ.get("ROBOFISH_ARTIFACTS", REPO / "test-artifacts"))
@@ -27,22 +24,9 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
 @pytest.fixture(scope="module")
 def server(fmu_dir, tmp_path_factory):
     """The designer's server in a thread on a free port; yields (base URL, runs folder)."""
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
     runs = tmp_path_factory.mktemp("gui_runs")
-    config = uvicorn.Config(create_app(REPO / "scenarios", fmu_dir, runs), host="127.0.0.1", port=port,
-                            log_level="warning")
-    instance = uvicorn.Server(config)
-    thread = threading.Thread(target=instance.run, daemon=True)
-    thread.start()
-    for _ in range(100):
-        if instance.started:
-            break
-        time.sleep(0.1)
-    yield f"http://127.0.0.1:{port}", runs
-    instance.should_exit = True
-    thread.join(timeout=10)
+    with serving(fmu_dir, runs, max_running=2) as (url, _):
+        yield url, runs
 
 
 @pytest.fixture(scope="module")

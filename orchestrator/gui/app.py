@@ -8,6 +8,9 @@ the runs' files.
     GET  /api/runs/ID/files/F   a file of the run   POST /api/scenario  the design as a scenario file
     POST /api/load              a scenario file's text -> the design's values
     GET  /vendor/plotly.js      plotly.js from the plotly package (no network needed)
+
+Requests pass the Host, Origin and size checks of gui/access.py first; runs beyond the
+limits of gui/jobs.py are refused with 429.
 """
 from __future__ import annotations
 
@@ -21,7 +24,8 @@ from pydantic import BaseModel
 
 from ..errors import UserError
 from . import design as model
-from .jobs import Jobs
+from .access import AccessGuard, allowed_hosts
+from .jobs import Busy, Jobs
 
 STATIC = Path(__file__).parent / "static"
 
@@ -35,9 +39,13 @@ class Loaded(BaseModel):
     text: str
 
 
-def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path) -> FastAPI:
+def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path, host: str = "127.0.0.1", port: int = 8765,
+               allow_hosts: list[str] = (), max_running: int | None = None):
+    """The designer's ASGI app for a server bound to `host`:`port` (the Host names it
+    answers to: access.allowed_hosts, plus `allow_hosts`), at most `max_running` runs
+    at once (jobs.Jobs)."""
     app = FastAPI(title="RoboFish fish designer")
-    jobs = Jobs(runs_dir)
+    jobs = Jobs(runs_dir, max_running=max_running)
     names = model.scenarios(scenario_dir)
 
     def scenario_path(name: str) -> Path:
@@ -67,7 +75,7 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path) -> FastAPI:
 
     @app.post("/api/validate")
     def validate(body: Design) -> dict:
-        return {"errors": model.validate(body.values)}
+        return {"errors": model.validate(body.values, scenario_path(body.scenario))}
 
     @app.post("/api/outline")
     def outline(body: Design) -> dict:
@@ -77,12 +85,15 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path) -> FastAPI:
     @app.post("/api/runs")
     def start(body: Design) -> dict:
         path = scenario_path(body.scenario)
-        errors = model.validate(body.values)
+        errors = model.validate(body.values, path)
         if errors:
             raise HTTPException(422, {"errors": errors})
         parameters = {k: [v.value, v.unit, v.origin] for k, v in model.parameters(body.values).items()}
-        started = jobs.start({"scenario": str(path), "parameters": parameters, "fmu_dir": str(fmu_dir),
-                              "stop_time": float(body.values.get("stop_time", model.BY_ID["stop_time"].default))})
+        try:
+            started = jobs.start({"scenario": str(path), "parameters": parameters, "fmu_dir": str(fmu_dir),
+                                  "stop_time": float(body.values.get("stop_time", model.BY_ID["stop_time"].default))})
+        except Busy as error:
+            raise HTTPException(429, str(error)) from None
         return {"id": started.id}
 
     @app.get("/api/runs/{run_id}")
@@ -129,4 +140,5 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path) -> FastAPI:
 
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     app.router.on_shutdown.append(jobs.shutdown)
-    return app
+    app.state.jobs = jobs
+    return AccessGuard(app, allowed_hosts(host, port, list(allow_hosts)))

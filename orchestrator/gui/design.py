@@ -17,6 +17,7 @@ from robofish.parameters import Fish, flatten, unflatten
 
 from .. import fishdraw
 from ..errors import UserError
+from ..master import RunOptions, timeline
 from ..monolithic import resolve_without_fmus
 from ..scenario import Value, load_scenario
 from ..system import fish_system
@@ -132,12 +133,19 @@ def parameters(design: dict) -> dict[str, Value]:
             if c.target != "stop_time"}
 
 
-def validate(design: dict) -> dict[str, str]:
+def validate(design: dict, scenario: Path | None = None) -> dict[str, str]:
     """Errors by control id: the page's checks, then the CLI's (physical ranges and the
-    cross-checks of the parameter records, e.g. a hull radius below half its length)."""
+    cross-checks of the parameter records, e.g. a hull radius below half its length;
+    with the `scenario` file, the stop time on its step grid)."""
     errors = local_errors(design)
     if errors:
         return errors
+    if scenario is not None:
+        try:
+            timeline(fish_system(), load_scenario(scenario),
+                     RunOptions(stop_time=float(design.get("stop_time", BY_ID["stop_time"].default))))
+        except UserError as error:
+            return {"stop_time": str(error)}
     try:
         resolve_without_fmus(fish_system(), parameters(design))
     except UserError as error:

@@ -1,0 +1,146 @@
+"""The designer answers only its own address and within limits (issue 19, items 12-14):
+Host and Origin checked, bodies bounded, runs queued beyond a concurrency limit, ended
+runs reaped, the command's errors one line. Real servers, real HTTP, real processes."""
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from gui_server import free_port, serving
+
+DESIGN = json.dumps({"values": {"stop_time": 3000}, "scenario": "forward"})
+
+
+def request(url: str, method: str, path: str, body: bytes | str | None = None, headers: dict | None = None):
+    """(status, JSON or text) of one request with exactly these headers."""
+    host, port = url.removeprefix("http://").split(":")
+    connection = http.client.HTTPConnection(host, int(port), timeout=60)
+    connection.putrequest(method, path, skip_host=True, skip_accept_encoding=True)
+    for key, value in {"Host": f"{host}:{port}", "Content-Type": "application/json", **(headers or {})}.items():
+        connection.putheader(key, value)
+    data = body.encode() if isinstance(body, str) else body
+    connection.putheader("Content-Length", str(len(data or b"")))
+    connection.endheaders(data)
+    response = connection.getresponse()
+    text = response.read().decode()
+    connection.close()
+    try:
+        return response.status, json.loads(text)
+    except json.JSONDecodeError:
+        return response.status, text
+
+
+@pytest.fixture
+def designer(fmu_dir, tmp_path):
+    with serving(fmu_dir, tmp_path / "runs", max_running=1) as (url, app):
+        yield url, tmp_path / "runs", app
+
+
+def test_a_foreign_host_header_is_refused_and_starts_nothing(designer):
+    """DNS rebinding: a page of evil.example resolving to 127.0.0.1 sends Host: evil.example."""
+    url, runs, _ = designer
+    for method, path, body in (("GET", "/", None), ("POST", "/api/runs", DESIGN), ("GET", "/api/spec", None)):
+        status, reply = request(url, method, path, body, {"Host": "evil.example"})
+        assert status == 403 and reply["detail"] == "Host 'evil.example' is not this designer's address"
+    assert list(runs.iterdir()) == []
+    port = url.rsplit(":", 1)[1]
+    assert request(url, "GET", "/api/spec", headers={"Host": f"localhost:{port}"})[0] == 200
+
+
+def test_a_state_change_from_another_origin_is_refused(designer):
+    url, runs, _ = designer
+    status, reply = request(url, "POST", "/api/runs", DESIGN, {"Origin": "http://evil.example"})
+    assert status == 403 and "Origin 'http://evil.example' may not change" in reply["detail"]
+    assert list(runs.iterdir()) == []
+    status, _ = request(url, "POST", "/api/validate", json.dumps({"values": {}}), {"Origin": url})
+    assert status == 200
+
+
+def test_a_large_body_is_refused_before_it_is_read(designer):
+    """A 250 MB /api/load took 21 s and 4.4 GB on main."""
+    url, _, _ = designer
+    host, port = url.removeprefix("http://").split(":")
+    with socket.create_connection((host, int(port)), timeout=30) as sock:
+        sock.sendall(f"POST /api/load HTTP/1.1\r\nHost: {host}:{port}\r\nContent-Type: application/json\r\n"
+                     f"Content-Length: 250000000\r\n\r\n".encode() + b"{" * 65536)
+        reply = ""
+        while not reply.endswith("}"):
+            chunk = sock.recv(4096).decode()
+            if not chunk:
+                break
+            reply += chunk
+    assert reply.startswith("HTTP/1.1 413") and "request body over 1000000 bytes" in reply
+    status, _ = request(url, "POST", "/api/load", json.dumps({"text": "x" * 2_000_000}))
+    assert status == 413
+
+
+def test_runs_beyond_the_limit_wait_in_a_queue_and_beyond_the_queue_are_refused(fmu_dir, tmp_path):
+    """16 long runs started 16 processes on 2 cores on main."""
+    with serving(fmu_dir, tmp_path / "runs", max_running=1) as (url, app):
+        jobs = app.app.state.jobs
+        jobs.max_queued = 1
+        first = request(url, "POST", "/api/runs", DESIGN)[1]["id"]
+        second = request(url, "POST", "/api/runs", DESIGN)[1]["id"]
+        status, reply = request(url, "POST", "/api/runs", DESIGN)
+        assert status == 429 and "1 runs running and 1 waiting" in reply["detail"]
+        assert request(url, "GET", f"/api/runs/{first}")[1]["status"] == "running"
+        assert request(url, "GET", f"/api/runs/{second}")[1]["status"] == "queued"
+        running = [j for j in jobs.jobs.values() if j.process is not None]
+        assert len(running) == 1
+        assert request(url, "POST", f"/api/runs/{first}/cancel")[1] == {"cancelled": True}
+        process = running[0].process
+        for _ in range(100):                  # the watcher reaps it and starts the queued run
+            if process.returncode is not None and jobs.jobs[second].process is not None:
+                break
+            time.sleep(0.1)
+        assert process.returncode is not None                       # reaped: no zombie left
+        assert request(url, "GET", f"/api/runs/{second}")[1]["status"] in ("running", "ok")
+        assert request(url, "POST", f"/api/runs/{second}/cancel")[1] == {"cancelled": True}
+        assert request(url, "GET", f"/api/runs/{first}")[1]["status"] == "cancelled"
+
+
+def gui(*args: str, wait: float | None = None):
+    """(exit code or None if still running after `wait` s, stderr's first line) of `orchestrator gui`."""
+    child = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "gui", *args], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    if wait is None:
+        out, err = child.communicate(timeout=120)
+        return child.returncode, out, err
+    time.sleep(wait)
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=60)
+    return None, out, err
+
+
+def test_bad_ports_are_one_line_and_nothing_is_announced(fmu_dir):
+    code, out, err = gui("--port", "99999", "--fmu-dir", str(fmu_dir))
+    assert code == 2 and err == "orchestrator: error: --port must be in 1-65535, got 99999\n" and out == ""
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        code, out, err = gui("--port", str(port), "--fmu-dir", str(fmu_dir))
+    assert code == 2 and out == "" and err.count("\n") == 1 and f"--port {port}: is in use" in err
+
+
+def test_an_open_address_is_announced_with_a_warning(fmu_dir):
+    _, out, err = gui("--host", "0.0.0.0", "--port", str(free_port()), "--fmu-dir", str(fmu_dir), wait=4.0)
+    assert "warning: --host 0.0.0.0 opens the designer to every machine" in err
+    assert "RoboFish fish designer on http://0.0.0.0:" in out
+
+
+def test_a_stop_time_off_the_step_grid_is_refused_by_validation(designer):
+    """GUI stop_time 0.013 passed validation and then failed as a run."""
+    url, runs, _ = designer
+    status, reply = request(url, "POST", "/api/validate", json.dumps({"values": {"stop_time": 0.013}}))
+    assert status == 200 and "stop time (0.013 s) must be a positive integer multiple" in reply["errors"]["stop_time"]
+    status, reply = request(url, "POST", "/api/runs", json.dumps({"values": {"stop_time": 0.013}}))
+    assert status == 422 and list(runs.iterdir()) == []
