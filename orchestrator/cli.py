@@ -36,6 +36,7 @@ from .master import RunOptions
 from .rundir import prepare
 from .scenario import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
 from .system import fish_system
+from .video import MAX_PIXELS
 
 SCENARIO_DIR = REPO / "scenarios"
 
@@ -192,11 +193,19 @@ def command_analyze_video(args: argparse.Namespace) -> int:
     settings = Settings(head_fraction=args.head_fraction, pivot_fraction=args.pivot_fraction)
     if not (0 < settings.head_fraction < settings.pivot_fraction < 1):
         raise UserError("need 0 < --head-fraction < --pivot-fraction < 1")
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: is a file; name a folder for the analysis")
+    if args.emit_scenario and Path(args.emit_scenario).is_dir():
+        raise UserError(f"--emit-scenario {args.emit_scenario}: is a folder; name the scenario file to write")
+    if args.max_pixels < 1:
+        raise UserError(f"--max-pixels must be >= 1, got {args.max_pixels}")
     report = analyze(args.video, out, args.fps, args.scale, _roi(args.roi) if args.roi else None, settings,
-                     args.overlay_video)
+                     args.overlay_video, args.max_pixels)
     wall = time.perf_counter() - start
     if report["frames_without_fish"]:
         print(f"warning: no fish in frames {report['frames_without_fish']}", file=sys.stderr)
+    for limit in report["limits"]:
+        print(f"warning: not reliable: {limit}", file=sys.stderr)
     unc = report["undulation_angle_sem_deg"]
     print(f"tail-beat frequency {report['tail_beat_frequency_hz']:.3f} +- "
           f"{report['tail_beat_frequency_uncertainty_hz']:.3f} Hz over {report['cycles']} cycles; "
@@ -397,6 +406,8 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--pivot-fraction", type=float, default=2.0 / 3.0,
                        help="where the tail angle is measured from [fraction of length] (default 0.667)")
     video.add_argument("--emit-scenario", help="write a scenario CSV driving the virtual fish as measured")
+    video.add_argument("--max-pixels", type=int, default=MAX_PIXELS,
+                       help=f"largest frame (or --roi) analysed, in pixels (default {MAX_PIXELS}: 4K)")
     video.add_argument("--overlay-video", action="store_true", help="also write overlay.mp4 (every frame annotated)")
     video.set_defaults(func=command_analyze_video)
     render = sub.add_parser("render-video", help="synthetic top-view footage of a run (for tests and shows)")

@@ -160,3 +160,54 @@ def test_signal_helpers_against_analytic_cases():
     spiky = signal.copy()
     spiky[50] += 10.0
     assert np.abs(despike(spiky) - signal).max() < 1.0 and np.array_equal(despike(signal), signal)
+
+
+def _frames_of(video):
+    capture = cv2.VideoCapture(str(video))
+    frames = []
+    while True:
+        ok, image = capture.read()
+        if not ok:
+            return frames
+        frames.append(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
+
+
+def test_bad_inputs_are_refused_before_the_analysis_in_one_line(swim_run, tmp_path, capsys):
+    """Issue 19, item 10: mixed image sizes, --out naming a file and --emit-scenario naming
+    a folder gave tracebacks (the first two after the whole analysis); --fps -5 and 0."""
+    video, _ = render_video(swim_run(1.0, 45), tmp_path / "fish.mp4", Look(), START, 3.0)
+    folder = tmp_path / "images"
+    folder.mkdir()
+    for i, frame in enumerate(_frames_of(video)[:30]):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), frame if i != 17 else cv2.resize(frame, (64, 48)))
+    cases = [
+        (["analyze-video", str(folder), "--fps", "25", "--out", str(tmp_path / "a")],
+         f"{folder / '017.png'}: the image is 64x48 px, the sequence's first 640x480 px: every frame must have"),
+        (["analyze-video", str(video), "--out", str(video)], f"--out {video}: is a file; name a folder"),
+        (["analyze-video", str(video), "--out", str(tmp_path / "b"), "--emit-scenario", str(folder)],
+         f"--emit-scenario {folder}: is a folder; name the scenario file"),
+        (["analyze-video", str(video), "--fps", "-5"], "--fps must be a positive number of frames a second, got -5"),
+        (["analyze-video", str(video), "--fps", "0"], "--fps must be a positive number of frames a second, got 0"),
+        (["analyze-video", str(video), "--scale", "inf"], "--scale must be a positive number of px/m, got inf"),
+        (["analyze-video", str(video), "--max-pixels", "100000"],
+         "frames of 640x480 px (0.3 Mpx) are more than the 0.1 Mpx analysed at once"),
+    ]
+    for args, message in cases:
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, (args, err)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_a_clip_of_one_cycle_is_flagged_and_gives_no_scenario(swim_run, tmp_path, capsys):
+    """A 10-frame clip reported 5.5 Hz 'over 1 cycles' (truth 1 Hz) and exited 0."""
+    video, _ = render_video(swim_run(1.0, 45), tmp_path / "fish.mp4", Look(), START, 3.0)
+    clip = _write(tmp_path / "clip.mp4", _frames_of(video)[:30])              # 1.2 s: one beat
+    out = tmp_path / "analysis"
+    assert main(["analyze-video", str(clip), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: not reliable: only 1 whole tail-beat cycle in 30 frames (1.20 s): at least 2 are needed" in err
+    report = json.loads((out / "kinematics.json").read_text())
+    assert report["reliable"] is False and report["limits"] and report["cycles"] == 1
+    assert main(["analyze-video", str(clip), "--out", str(out), "--emit-scenario", str(tmp_path / "s.csv")]) == 2
+    assert "no scenario from" in capsys.readouterr().err and not (tmp_path / "s.csv").exists()

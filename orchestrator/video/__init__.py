@@ -3,3 +3,5 @@ of real or synthetic footage (frames -> segment -> midline -> kinematics -> anal
 import os
 
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")     # ffmpeg's own messages (e.g. 'moov atom not found') off
+
+MAX_PIXELS = 3840 * 2160      # frame (or --roi) pixels analysed at once, 4K UHD: --max-pixels raises it

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserError
+from . import MAX_PIXELS
 from .frames import Footage, open_footage
 from .kinematics import cycle_figures, measure, swimming_speed
 from .midline import Midline, find_midline, head_first_score
@@ -27,6 +28,9 @@ from .segment import Blob, background_model, fish_mask
 POINTS = 21
 MAX_MISSING = 0.5
 WIDTH_CLEAR = 0.15
+BYTES_PER_PIXEL = 130         # measured: a 7680x4320 clip peaked at 4.2 GB
+MIN_CYCLES = 2                # whole tail-beat cycles for a frequency and an angle worth reporting
+SAMPLES_PER_CYCLE = 4         # frames per tail-beat cycle below which the frame rate cannot resolve it
 
 
 @dataclass(frozen=True)
@@ -103,16 +107,24 @@ def orient(lines: list[Midline | None]) -> list[Midline | None]:
 
 def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float | None = None,
             roi: tuple[int, int, int, int] | None = None, settings: Settings = Settings(),
-            overlay_video: bool = False) -> dict:
-    """Analyse the footage at `source`; write the outputs into `out_dir`; return kinematics.json's content."""
+            overlay_video: bool = False, max_pixels: int = MAX_PIXELS) -> dict:
+    """Analyse the footage at `source`; write the outputs into `out_dir`; return kinematics.json's
+    content, whose `limits` say why its figures are not to be trusted (`reliable` false):
+    fewer than MIN_CYCLES whole cycles, or fewer than SAMPLES_PER_CYCLE frames a cycle."""
     footage = open_footage(source, fps)
     if roi is not None:
         x, y, w, h = roi
         if x < 0 or y < 0 or w < 16 or h < 16 or x + w > footage.width or y + h > footage.height:
             raise UserError(f"--roi {x},{y},{w},{h} is not inside the {footage.width}x{footage.height} frame "
                             "(or smaller than 16 px)")
-    if scale is not None and not scale > 0:
-        raise UserError(f"--scale must be > 0 px/m, got {scale:g}")
+    if scale is not None and not (math.isfinite(scale) and scale > 0):
+        raise UserError(f"--scale must be a positive number of px/m, got {scale:g}")
+    width, height = (roi[2], roi[3]) if roi is not None else (footage.width, footage.height)
+    if width * height > max_pixels:
+        raise UserError(f"{source}: frames of {width}x{height} px ({width * height / 1e6:.1f} Mpx) are more than the "
+                        f"{max_pixels / 1e6:.1f} Mpx analysed at once (about {BYTES_PER_PIXEL} bytes a pixel, "
+                        f"{width * height * BYTES_PER_PIXEL / 1e9:.1f} GB here): give --roi around the fish, or "
+                        "--max-pixels to raise the bound")
     result = track(footage, roi, settings)
     lines = orient(result.lines)
     valid = [i for i, line in enumerate(lines) if line is not None]
@@ -148,6 +160,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         "swimming_speed_px_s": speed, "swimming_speed_sem_px_s": speed_sem,
         "scale_px_per_m": scale,
     }
+    report["limits"] = _limits(cycles.cycles, cycles.frequency_spectral_hz, footage.fps, footage.count)
+    report["reliable"] = not report["limits"]
     if scale is not None:
         for key in [k for k in report if k.endswith(("_px", "_px_s")) and k not in ("frame_size_px", "roi_px")]:
             value = report[key]
@@ -164,6 +178,18 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
     (out_dir / "kinematics.json").write_text(json.dumps(report, indent=2))
     return report
+
+
+def _limits(cycles: int, frequency: float | None, fps: float, frames: int) -> list[str]:
+    """Why the measured frequency and angle cannot be trusted (empty if they can)."""
+    limits = []
+    if cycles < MIN_CYCLES:
+        limits.append(f"only {cycles} whole tail-beat cycle{'s' if cycles != 1 else ''} in {frames} frames "
+                      f"({frames / fps:.2f} s): at least {MIN_CYCLES} are needed")
+    if frequency is not None and frequency > 0 and fps / frequency < SAMPLES_PER_CYCLE:
+        limits.append(f"{fps:g} frames a second give {fps / frequency:.1f} frames a cycle at {frequency:.3g} Hz: "
+                      f"at least {SAMPLES_PER_CYCLE} are needed")
+    return limits
 
 
 def _write_midline_csv(path: Path, lines, centroids, by_frame: dict, fps: float, scale: float | None) -> None:
@@ -191,6 +217,8 @@ def emit_scenario(path: Path, report: dict, source: str, fish_length_m: float | 
     from robofish.parameters import Fish, flatten
 
     frequency, angle = report["tail_beat_frequency_hz"], report["undulation_angle_deg"]
+    if not report.get("reliable", True):
+        raise UserError(f"no scenario from {source}: {'; '.join(report['limits'])}")
     if not (0 < angle < 90):
         raise UserError(f"the measured undulation angle {angle:.1f} deg cannot drive the model (0-90 deg)")
     lines = [f"# RoboFish scenario from the video {source}",

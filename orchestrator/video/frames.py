@@ -4,6 +4,7 @@ sequence (a folder of images, or a glob pattern), as grey frames, any number of 
 from __future__ import annotations
 
 import glob
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -45,6 +46,9 @@ class Footage:
             image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
             if image is None:
                 raise UserError(f"{path}: not a readable image")
+            if image.shape != (self.height, self.width):
+                raise UserError(f"{path}: the image is {image.shape[1]}x{image.shape[0]} px, the sequence's first "
+                                f"{self.width}x{self.height} px: every frame must have the same size")
             yield image[crop]
 
 
@@ -53,7 +57,10 @@ def _grey(image: np.ndarray) -> np.ndarray:
 
 
 def open_footage(source: str, fps: float | None = None) -> Footage:
-    """The footage at `source` (video file, folder of images or glob); UserError if unusable."""
+    """The footage at `source` (video file, folder of images or glob), at `fps` frames a
+    second if given (else the video's own rate); UserError if unusable."""
+    if fps is not None and not (math.isfinite(fps) and fps > 0):
+        raise UserError(f"--fps must be a positive number of frames a second, got {fps:g}")
     path = Path(source)
     if any(ch in source for ch in "*?["):
         images = tuple(Path(p) for p in sorted(glob.glob(source)) if Path(p).suffix.lower() in IMAGE_SUFFIXES)
@@ -83,7 +90,7 @@ def open_footage(source: str, fps: float | None = None) -> Footage:
 
 
 def _sequence(source: str, images: tuple[Path, ...], fps: float | None) -> Footage:
-    if not fps or not fps > 0:
+    if fps is None:
         raise UserError(f"{source}: an image sequence has no frame rate; give --fps")
     first = cv2.imread(str(images[0]), cv2.IMREAD_GRAYSCALE)
     if first is None:
