@@ -264,6 +264,11 @@ def command_sweep(args: argparse.Namespace) -> int:
     grid, rand = axes_of(scenario, args.grid, args.random)
     if args.workers < 1:
         raise UserError(f"--workers must be >= 1, got {args.workers}")
+    processors = os.cpu_count() or 1
+    if args.scheduler is None and args.workers > processors:
+        print(f"warning: --workers {args.workers}: this machine has {processors} processor(s), so {processors} "
+              "workers run the points (more would only compete; a cluster: --scheduler)", file=sys.stderr)
+        args.workers = processors
     options = RunOptions(stop_time=args.stop_time, coupling=args.coupling,
                          steps=dict(_step_option(s) for s in args.step),
                          parameters=dict(parse_assignment(s, "--set") for s in args.set))

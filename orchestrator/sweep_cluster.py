@@ -3,6 +3,7 @@ definitions and the worker's task are in sweep.py)."""
 from __future__ import annotations
 
 import json
+import shutil
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
@@ -47,14 +48,24 @@ def _option_values(options) -> dict:
             "parameters": options.parameters}
 
 
-def _done(folder: Path) -> dict[int, dict]:
+def _done(folder: Path, log=print) -> dict[int, dict]:
+    """The point records in `folder` by point index. Anything else there (a file that is
+    no JSON, JSON that is no point record, a folder) is removed, with a line in the log,
+    and its point runs again."""
     rows = {}
-    for path in folder.glob("*.json"):
+    for path in sorted(folder.iterdir()):
         try:
             row = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
-            continue                      # a half-written file: run that point again
-        rows[row["point"]] = row
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            row = None
+        if isinstance(row, dict) and type(row.get("point")) is int and isinstance(row.get("key"), str):
+            rows[row["point"]] = row
+            continue
+        log(f"{path}: not a point record, removed (its point runs again)")
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
     return rows
 
 
@@ -69,7 +80,7 @@ def run_sweep(scenario, grid: list[Axis], rand: list[Axis], options, fmu_dir: Pa
     plan = points(grid, rand, scenario.samples, scenario.seed)
     axes = {a.column: (a.name, a.unit) for a in grid + rand}
     keys = [point_key(text, {k: repr(v) for k, v in values.items()}, p) for p in plan]
-    done = {i: r for i, r in _done(out / "points").items() if i < len(keys) and r.get("key") == keys[i]}
+    done = {i: r for i, r in _done(out / "points", log).items() if i < len(keys) and r.get("key") == keys[i]}
     todo = [i for i in range(len(plan)) if i not in done]
     definition = json.dumps({
         "scenario": str(scenario.path), "points": len(plan), "grid": {a.column: list(a.values) for a in grid},

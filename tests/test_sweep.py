@@ -4,6 +4,7 @@ errors."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -84,6 +85,34 @@ def test_interrupted_sweep_resumes_only_missing_points(local_sweep, fmu_dir, tmp
     (out / "points" / "00001.json").write_text('{"point": 1, "ke')   # and cut off while writing point 1
     assert main([*SWEEP, "--workers", "1", "--out", str(out), "--fmu-dir", str(fmu_dir)]) == 0
     pd.testing.assert_frame_equal(_table(out), _table(local_sweep))
+
+
+def test_point_files_of_any_wrong_shape_are_run_again(local_sweep, fmu_dir, tmp_path, capsys):
+    """Issue 19, item 9: valid JSON of the wrong shape, random bytes or a folder crashed
+    every resume."""
+    out = tmp_path / "resumed"
+    shutil.copytree(local_sweep, out)
+    points = out / "points"
+    for name, content in (("00000.json", "{}"), ("00001.json", "null"), ("00002.json", "[1, 2]"),
+                          ("00003.json", '{"point": "3", "key": "x"}')):
+        (points / name).write_text(content)
+    (points / "00004.json").write_bytes(bytes(range(256)) * 4)
+    (points / "00005.json").unlink()
+    (points / "00005.json").mkdir()
+    capsys.readouterr()
+    assert main([*SWEEP, "--workers", "1", "--out", str(out), "--fmu-dir", str(fmu_dir)]) == 0
+    pd.testing.assert_frame_equal(_table(out), _table(local_sweep))
+    assert sorted(p.name for p in points.iterdir()) == sorted(p.name for p in (local_sweep / "points").iterdir())
+
+
+def test_more_workers_than_processors_is_one_warning_and_the_sweep_runs(fmu_dir, tmp_path, capsys):
+    """--workers 64 printed 84 lines of heartbeat tracebacks on 2 processors."""
+    out, many = tmp_path / "many", 32 * (os.cpu_count() or 1)
+    assert main(["sweep", "forward", "--stop-time", "1", "--quiet", "--grid", "controller.frequency [Hz]=0.5:1.5:2",
+                 "--workers", str(many), "--out", str(out), "--fmu-dir", str(fmu_dir)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith(f"warning: --workers {many}: this machine has ") and err.count("\n") == 1, err
+    assert (pd.read_parquet(out / "sweep.parquet")["status"] == "ok").all()
 
 
 def test_random_axes_are_reproducible_and_bad_axes_are_one_line_errors(capsys):
