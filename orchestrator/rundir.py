@@ -29,8 +29,15 @@ RUN_FILES = ("results.csv", "summary.json", "report.html")     # and the figures
 
 def prepare(out_dir: Path) -> Path:
     """Create `out_dir`, check it can be written and claim it for this process (`claim`);
-    UserError when it cannot be written or another process holds it."""
+    UserError when it cannot be written, another process holds it, or it is a folder
+    with other things in it that no run used (`--out /`, `--out ~`: a run's files would
+    land among them)."""
     out_dir = Path(out_dir)
+    if out_dir.is_dir() and not (out_dir / LOCK_NAME).exists():
+        entries = sum(1 for _ in out_dir.iterdir())
+        if entries:
+            raise UserError(f"{out_dir}: holds {entries} entries and no earlier run: name a new or empty folder "
+                            "for the outputs")
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         probe = out_dir / f".write_test.{os.getpid()}"

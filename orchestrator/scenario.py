@@ -21,6 +21,8 @@ in `linear`. Names and units are checked against the FMUs when the run starts.
 """
 from __future__ import annotations
 
+import difflib
+
 import csv
 import hashlib
 import io
@@ -181,7 +183,11 @@ def _read_table(rows: list[tuple[int, list[str]]], path: Path, linear: set[str])
             raise ScenarioError(f"{path}:{header_line}: column '{name}' is not instance.variable")
         seen.add(name)
     for name in linear - seen:
-        raise ScenarioError(f"{path}: linear names '{name}', which is not a column{suggest(name, seen)}")
+        near = difflib.get_close_matches(name, sorted(seen), n=1, cutoff=0.6)
+        if near:           # which of the two is misspelt, the FMUs decide when the run starts
+            raise ScenarioError(f"{path}: column '{near[0]}' is not the '{name}' that '# linear' names: "
+                                "is one of them misspelt?")
+        raise ScenarioError(f"{path}: linear names '{name}', which is not a column")
     if not body:
         raise ScenarioError(f"{path}:{header_line}: no rows after the header")
     table = np.empty((len(body), len(names)))

@@ -194,3 +194,36 @@ def test_drawing_a_results_file_without_time_or_numbers_is_one_line(tmp_path, co
     code, err = run(command, str(tmp_path))
     assert code == 2 and err.count("\n") == 1 and message in err and "Traceback" not in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_an_output_folder_full_of_other_things_is_refused(fmu_dir, tmp_path):
+    """Item 14: `--out /` as root wrote /results.csv."""
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / "notes.txt").write_text("mine")
+    code, err = run("run", "forward", "--stop-time", "1", "--fmu-dir", str(fmu_dir), "--out", str(home))
+    assert code == 2 and f"{home}: holds 1 entries and no earlier run: name a new or empty folder" in err
+    assert sorted(p.name for p in home.iterdir()) == ["notes.txt"]
+    code, err = run("run", "forward", "--stop-time", "1", "--fmu-dir", str(fmu_dir), "--out", "/")
+    assert code == 2 and "/: holds" in err and not Path("/results.csv").exists()
+
+
+def test_a_misspelt_column_is_named_with_the_linear_setting(tmp_path):
+    """Item 14: with '# linear' naming the right spelling, the hint proposed the typo."""
+    path = tmp_path / "typo.csv"
+    path.write_text("# linear = controller.frequency\ntime [s],controller.frequncy [Hz]\n0,1\n")
+    code, err = run("run", str(path), "--out", str(tmp_path / "out"))
+    assert code == 2 and err.count("\n") == 1
+    assert "column 'controller.frequncy' is not the 'controller.frequency' that '# linear' names" in err
+
+
+def test_render_video_into_a_new_folder_writes_the_video_whole(fmu_dir, tmp_path):
+    """Item 14: `--out missing_dir/f.mp4` said OpenCV cannot write this video format."""
+    run_dir = tmp_path / "run"
+    assert run("run", "forward", "--stop-time", "2", "--fmu-dir", str(fmu_dir), "--no-plots", "--out", str(run_dir))[0] == 0
+    target = tmp_path / "missing_dir" / "f.mp4"
+    code, err = run("render-video", str(run_dir), "--out", str(target), "--duration", "1")
+    assert code == 0, err
+    assert sorted(p.name for p in target.parent.iterdir()) == ["f.mp4", "f.mp4.truth.json"]
+    code, err = run("render-video", str(run_dir), "--out", str(tmp_path / "g.mp4"), "--scale", "inf")
+    assert code == 2 and "--fps and --scale must be positive finite numbers" in err

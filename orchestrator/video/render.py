@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -208,15 +209,25 @@ def write_video(path: Path, frames, fps: float, size: tuple[int, int]) -> int:
     """Write grey frames to an mp4/avi (OpenCV) or a folder of PNGs; returns the count."""
     path = Path(path)
     if path.suffix.lower() in (".mp4", ".avi", ".mov"):
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise UserError(f"{path}: cannot create its folder ({error.strerror})") from None
+        tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")    # OpenCV picks the format by suffix
         fourcc = cv2.VideoWriter_fourcc(*("MJPG" if path.suffix.lower() == ".avi" else "mp4v"))
-        writer = cv2.VideoWriter(str(path), fourcc, fps, size, False)
+        writer = cv2.VideoWriter(str(tmp), fourcc, fps, size, False)
         if not writer.isOpened():
             raise UserError(f"{path}: OpenCV cannot write this video format")
         count = 0
-        for _, image in frames:
-            writer.write(image)
-            count += 1
-        writer.release()
+        try:
+            for _, image in frames:
+                writer.write(image)
+                count += 1
+            writer.release()
+            tmp.replace(path)                    # whole or not at all
+        finally:
+            writer.release()
+            tmp.unlink(missing_ok=True)
         return count
     if path.suffix:
         raise UserError(f"{path}: write .mp4, .avi, .mov or a folder for PNG frames")
@@ -237,8 +248,9 @@ def render_video(run_dir: Path, out: Path | None, look: Look, start: float = 0.0
     for name in ("width", "height"):
         if getattr(look, name) < 32:
             raise UserError(f"--size: {name} must be at least 32 px")
-    if not look.fps > 0 or (look.scale is not None and not look.scale > 0):
-        raise UserError("--fps and --scale must be > 0")
+    if not (math.isfinite(look.fps) and look.fps > 0) or (
+            look.scale is not None and not (math.isfinite(look.scale) and look.scale > 0)):
+        raise UserError(f"--fps and --scale must be positive finite numbers, got {look.fps:g} and {look.scale}")
     if min(look.noise, look.blur, look.texture, look.lighting_drift) < 0 or look.lighting_drift >= 1:
         raise UserError("--noise, --blur and --texture must be >= 0 and --lighting-drift in [0, 1)")
     out = Path(out) if out else run_dir / "footage.mp4"
