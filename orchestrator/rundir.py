@@ -87,8 +87,10 @@ def clear_run_outputs(out_dir: Path) -> None:
 
 def atomic_write(path: Path, write) -> None:
     """Write `path` through `write(tmp)` to a temporary name of this process, then rename;
-    the temporary is removed when writing fails (a full disk), and the error raised."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    the temporary is removed when writing fails (a full disk), and the error raised. The
+    temporary keeps the suffix (writers that choose the format by it: OpenCV, matplotlib)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
     try:
         write(tmp)
         os.replace(tmp, path)

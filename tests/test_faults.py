@@ -36,7 +36,7 @@ def wait_for(path: Path, timeout: float = 60.0) -> None:
 
 def leftovers(folder: Path) -> list[str]:
     """Temporary or empty files a run left in `folder`."""
-    return [p.name for p in folder.iterdir() if p.name.endswith(".tmp") or (p.is_file() and p.stat().st_size == 0)]
+    return [p.name for p in folder.iterdir() if ".tmp" in p.name or (p.is_file() and p.stat().st_size == 0)]
 
 
 def test_a_second_run_into_a_busy_folder_is_refused_and_the_first_is_whole(fmu_dir, tmp_path):

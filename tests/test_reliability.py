@@ -102,7 +102,7 @@ def test_ctrl_c_ends_the_run_as_interrupted_and_keeps_the_results(fmu_dir, tmp_p
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     lines = (out / "results.csv").read_text().splitlines()
-    assert len(lines) > 2 and not any(p.name.endswith(".tmp") for p in out.iterdir())
+    assert len(lines) > 2 and not any(".tmp" in p.name for p in out.iterdir())
 
 
 def test_the_gauss_markov_current_is_reproducible_and_its_seed_recorded(run_scenario):

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserError
+from ..rundir import atomic_write
 from . import MAX_PIXELS
 from .frames import Footage, open_footage
 from .kinematics import cycle_figures, measure, swimming_speed
@@ -176,7 +177,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     contact_sheet(out_dir / "contact_sheet.png", footage, roi, result.masks, lines, by_frame)
     if overlay_video:
         overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
-    (out_dir / "kinematics.json").write_text(json.dumps(report, indent=2))
+    text = json.dumps(report, indent=2)
+    atomic_write(out_dir / "kinematics.json", lambda tmp: tmp.write_text(text))
     return report
 
 
@@ -208,7 +210,7 @@ def _write_midline_csv(path: Path, lines, centroids, by_frame: dict, fps: float,
             for k, (x, y) in enumerate(line.points):
                 row[f"midline_x_{k:02d} [px]"], row[f"midline_y_{k:02d} [px]"] = x, y
         rows.append(row)
-    pd.DataFrame(rows).to_csv(path, index=False, float_format="%.4f")
+    atomic_write(path, lambda tmp: pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.4f"))
 
 
 def emit_scenario(path: Path, report: dict, source: str, fish_length_m: float | None) -> Path:
@@ -236,5 +238,5 @@ def emit_scenario(path: Path, report: dict, source: str, fish_length_m: float | 
               f"0,{frequency:.6g},{angle:.6g}"]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    atomic_write(path, lambda tmp: tmp.write_text("\n".join(lines) + "\n"))
     return path

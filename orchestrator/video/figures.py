@@ -9,6 +9,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..rundir import atomic_write
+
 
 GREEN, RED, BLUE, YELLOW, MAGENTA = (60, 200, 60), (40, 40, 230), (230, 120, 30), (30, 220, 230), (220, 60, 220)
 
@@ -33,7 +35,7 @@ def signal_figures(out_dir: Path, times, tip, angle, cycles, report: dict) -> No
     a.set_title(f"{report['tail_beat_frequency_hz']:.3f} Hz, undulation angle {report['undulation_angle_deg']:.1f} deg, "
                 f"{cycles.cycles} cycles (grey: upward zero crossings)")
     fig.tight_layout()
-    fig.savefig(out_dir / "tail_signal.png", dpi=110)
+    atomic_write(out_dir / "tail_signal.png", lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
     freqs, spectrum = cycles.spectrum
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -45,7 +47,7 @@ def signal_figures(out_dir: Path, times, tip, angle, cycles, report: dict) -> No
     ax.set_title(f"spectral peak {report['tail_beat_frequency_hz']:.3f} Hz, "
                  f"zero crossings {report['tail_beat_frequency_zero_crossing_hz']:.3f} Hz")
     fig.tight_layout()
-    fig.savefig(out_dir / "spectrum.png", dpi=110)
+    atomic_write(out_dir / "spectrum.png", lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
 
 
@@ -93,17 +95,21 @@ def contact_sheet(path: Path, footage, roi, masks, lines, measures: dict, tiles:
         cv2.putText(tile, f"frame {i}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
         r, c = divmod(n, 4)
         sheet[r * size:(r + 1) * size, c * size:(c + 1) * size] = tile
-    cv2.imwrite(str(path), sheet)
+    atomic_write(path, lambda tmp: cv2.imwrite(str(tmp), sheet))
 
 
 def overlay(path: Path, footage, roi, masks, lines, measures: dict) -> None:
-    """Every frame annotated, as an mp4."""
-    writer = None
-    for i, frame in enumerate(footage.frames(roi)):
-        image = annotate(frame, masks[i], lines[i], measures.get(i))
-        if writer is None:
-            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), footage.fps,
-                                     (image.shape[1], image.shape[0]))
-        writer.write(image)
-    if writer is not None:
-        writer.release()
+    """Every frame annotated, as an mp4 (written whole or not at all)."""
+    def write(tmp: Path) -> None:
+        writer = None
+        try:
+            for i, frame in enumerate(footage.frames(roi)):
+                image = annotate(frame, masks[i], lines[i], measures.get(i))
+                if writer is None:
+                    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), footage.fps,
+                                             (image.shape[1], image.shape[0]))
+                writer.write(image)
+        finally:
+            if writer is not None:
+                writer.release()
+    atomic_write(path, write)

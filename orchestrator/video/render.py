@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -24,7 +23,7 @@ from scipy.signal import detrend
 from .. import fishdraw
 from ..animate import frames_of
 from ..errors import UserError
-from ..rundir import read_results
+from ..rundir import atomic_write, read_results
 from .kinematics import peak_to_peak, upward_crossings
 
 SUPERSAMPLE = 4            # the silhouette is drawn at 4x and averaged down (anti-aliasing)
@@ -213,21 +212,21 @@ def write_video(path: Path, frames, fps: float, size: tuple[int, int]) -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as error:
             raise UserError(f"{path}: cannot create its folder ({error.strerror})") from None
-        tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")    # OpenCV picks the format by suffix
         fourcc = cv2.VideoWriter_fourcc(*("MJPG" if path.suffix.lower() == ".avi" else "mp4v"))
-        writer = cv2.VideoWriter(str(tmp), fourcc, fps, size, False)
-        if not writer.isOpened():
-            raise UserError(f"{path}: OpenCV cannot write this video format")
         count = 0
-        try:
-            for _, image in frames:
-                writer.write(image)
-                count += 1
-            writer.release()
-            tmp.replace(path)                    # whole or not at all
-        finally:
-            writer.release()
-            tmp.unlink(missing_ok=True)
+
+        def write(tmp: Path) -> None:          # whole or not at all
+            nonlocal count
+            writer = cv2.VideoWriter(str(tmp), fourcc, fps, size, False)
+            if not writer.isOpened():
+                raise UserError(f"{path}: OpenCV cannot write this video format")
+            try:
+                for _, image in frames:
+                    writer.write(image)
+                    count += 1
+            finally:
+                writer.release()
+        atomic_write(path, write)
         return count
     if path.suffix:
         raise UserError(f"{path}: write .mp4, .avi, .mov or a folder for PNG frames")
