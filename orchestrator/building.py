@@ -56,7 +56,8 @@ def source_hash(source: Path = FMU_SRC) -> str:
     for path in files:
         digest.update(path.relative_to(source).as_posix().encode())
         digest.update(path.read_bytes())
-    digest.update(GUARD_SOURCE.read_bytes())            # the FMI guard compiled into each FMU
+    for guard_file in (GUARD_SOURCE, Path(__file__).with_name("guard.py")):    # the FMI guard and its packing
+        digest.update(guard_file.read_bytes())
     compiled = source / "robofish" / "_aot.tag"         # the compiled kernels, when built
     digest.update(compiled.read_bytes() if compiled.exists() else b"no compiled kernels")
     return digest.hexdigest()

@@ -2,7 +2,8 @@
 for one FMU's GUID and put into its archive at build time.
 
 In the FMU, `binaries/linux64/<id>.so` is the guard and pythonfmu's library is renamed
-`<id>_pythonfmu.so` beside it; the guard loads it and forwards every call. Without a C
+`<id>_pythonfmu.so` beside it (its path in `resources/fmi_guard.txt`); the guard loads
+it and forwards every call. Without a C
 compiler (or on a platform without dlopen) the FMU keeps pythonfmu's binary alone, with
 pythonfmu's statuses (every Python exception fmi2Fatal), and the build says so.
 """
@@ -17,6 +18,7 @@ from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parents[1] / "fmu_src" / "guard" / "fmi2_guard.c"
 PLATFORM = "linux64"
+MARKER = "resources/fmi_guard.txt"     # in a guarded FMU: the path of pythonfmu's library
 
 
 def inner_name(identifier: str) -> str:
@@ -68,4 +70,5 @@ def guard_members(members: dict[str, bytes], guid: str, identifier: str) -> dict
     guarded = dict(members)
     guarded[f"binaries/{PLATFORM}/{inner_name(identifier)}"] = members[binary]
     guarded[binary] = guard
+    guarded[MARKER] = f"binaries/{PLATFORM}/{inner_name(identifier)}\n".encode()
     return guarded

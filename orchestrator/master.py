@@ -42,6 +42,7 @@ from .checks import check_range
 from .errors import RunError, UserError, suggest
 from .fmi_calls import FmiCalls
 from .fmu_cache import unpacked
+from .guard import MARKER as GUARD_MARKER
 from .scenario import COUPLINGS, Scenario, Series, Value
 from .system import System
 from .units import convert
@@ -214,7 +215,8 @@ def _load(system: System, fmu_dir: Path) -> tuple[list[_Instance], dict[str, str
 
 def _missing_files(path: Path, md) -> str | None:
     """What a co-simulation FMU from pythonfmu needs and `path` lacks: this platform's binary
-    and, for a Python FMU, the module it loads (resources/slavemodule.txt and the script)."""
+    (and, behind the FMI guard, pythonfmu's library), and for a Python FMU the module it
+    loads (resources/slavemodule.txt and the script)."""
     import platform
     import zipfile
     names = set(zipfile.ZipFile(path).namelist())
@@ -222,6 +224,10 @@ def _missing_files(path: Path, md) -> str | None:
     binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{'.dll' if folder == 'win64' else '.so' if folder == 'linux64' else '.dylib'}"
     if binary not in names:
         return binary
+    if GUARD_MARKER in names and folder == "linux64":
+        inner = zipfile.ZipFile(path).read(GUARD_MARKER).decode().strip()
+        if inner not in names:
+            return inner
     if "PythonFMU" in (md.generationTool or ""):
         if "resources/slavemodule.txt" not in names:
             return "resources/slavemodule.txt"

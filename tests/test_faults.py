@@ -131,8 +131,12 @@ def test_a_full_disk_ends_in_one_line_and_leaves_no_partial_file(fmu_dir, small_
     assert summary["status"] == "failed" and "No space left on device" in summary["error"]
 
 
-def test_an_fmu_without_its_resources_is_refused_before_it_is_loaded(fmu_dir, tmp_path):
-    """Loading it crashed the process (a segmentation fault) before."""
+@pytest.mark.parametrize("left_out, named", [("resources/", "resources/slavemodule.txt"),
+                                              ("binaries/linux64/FishBody_pythonfmu.so",
+                                               "binaries/linux64/FishBody_pythonfmu.so")])
+def test_an_fmu_without_its_resources_is_refused_before_it_is_loaded(fmu_dir, tmp_path, left_out, named):
+    """Loading it crashed the process (a segmentation fault) before; without the library
+    behind the FMI guard it failed to instantiate with exit 1."""
     import shutil
     import zipfile
     broken = tmp_path / "fmus"
@@ -140,10 +144,10 @@ def test_an_fmu_without_its_resources_is_refused_before_it_is_loaded(fmu_dir, tm
     body = broken / "FishBody.fmu"
     with zipfile.ZipFile(fmu_dir / "FishBody.fmu") as whole, zipfile.ZipFile(body, "w") as part:
         for info in whole.infolist():
-            if not info.filename.startswith("resources/"):
+            if not info.filename.startswith(left_out):
                 part.writestr(info, whole.read(info))
     code, err = run("run", "forward", "--fmu-dir", str(broken), "--out", str(tmp_path / "run"), "--no-plots")
-    assert code == 2 and err.count("\n") == 1 and "incomplete FMU" in err and "slavemodule.txt" in err
+    assert code == 2 and err.count("\n") == 1 and f"incomplete FMU, {named} missing" in err, err
 
 
 @pytest.mark.parametrize("options, message", [
