@@ -373,7 +373,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         scheduled_vrs[inst.name].append(var.valueReference)
 
     n_rows = n_ticks // out_ratio + 1 + (1 if n_ticks % out_ratio else 0)
-    data = np.full((n_rows, len(columns)), np.nan)
+    data = np.empty((n_rows, len(columns)))     # pages taken as rows are written: an interrupted run holds only what it ran
     row_ticks = np.zeros(n_rows, dtype=np.int64)
     signal = np.zeros(len(columns))       # every FMU's latest outputs
     published = np.zeros(len(columns))    # Jacobi: the outputs of the steps that have ended
