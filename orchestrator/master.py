@@ -42,6 +42,7 @@ from .checks import check_range
 from .errors import RunError, UserError, suggest
 from .fmi_calls import FmiCalls
 from .fmu_cache import unpacked
+from .result_rows import ResultRows
 from .guard import MARKER as GUARD_MARKER
 from .scenario import COUPLINGS, Scenario, Series, Value
 from .system import System
@@ -65,6 +66,7 @@ class RunOptions:
     zero_start: bool = False     # Jacobi: inputs read 0 until their source's first step ends (fmpy.ssp's start)
     save_state: tuple[float, Path] | None = None   # (t [s], file): write the run's state at t (saved_state.py)
     resume: Path | None = None   # a saved state to continue from
+    spool: Path | None = None    # a folder for the result rows while the run runs (result_rows); None: memory
 
 
 @dataclass
@@ -72,7 +74,8 @@ class RunResult:
     """What a run produced: the results (up to the last good step) as `columns`, name ->
     array, time first, and as the pandas table `frame` (built when first asked: the CLI's
     run path never imports pandas, 0.5 s), its status ('ok', 'failed' or 'interrupted'),
-    the error if any, and timings."""
+    the error if any, and timings. With RunOptions.spool the columns are memory maps of
+    files there, gone after `discard()`."""
     columns: dict[str, np.ndarray]
     units: dict[str, str]
     status: str
@@ -86,6 +89,12 @@ class RunResult:
     do_steps: int
     parameters: dict[str, float]
     instance_time_s: dict[str, float] = field(default_factory=dict)   # set + doStep + get per FMU
+    rows: ResultRows | None = None        # where the columns live (the master's runs)
+
+    def discard(self) -> None:
+        """Free the columns' spool files (RunOptions.spool), if any."""
+        if self.rows is not None:
+            self.rows.discard()
 
     @functools.cached_property
     def frame(self) -> pd.DataFrame:
@@ -118,7 +127,8 @@ class _Instance:
     out_slice: slice = field(default_factory=lambda: slice(0, 0))
     in_vrs: list[int] = field(default_factory=list)
     in_sources: list[int] = field(default_factory=list)      # signal index of each connected input
-    schedules: list[np.ndarray] = field(default_factory=list)  # per scheduled input: value at each step
+    scheduled: list = field(default_factory=list)      # (series, variable) of each scheduled input
+    schedule: Schedule | None = None                   # their values at each step
     initialized: bool = False
     busy: float = 0.0                                          # wall time in set + doStep + get [s]
 
@@ -167,15 +177,17 @@ def timeline(system: System, scenario: Scenario, options: RunOptions) -> Timelin
     grid = Timeline(stop_time, steps, base, _ticks(stop_time, base, "stop time"),
                     _ticks(options.output_interval or scenario.output_interval, base, "output interval"))
     rows = grid.n_ticks // grid.out_ratio + 2
-    if rows > MAX_ROWS:
-        raise UserError(f"the run would keep {rows:.3g} rows of results, more than the {MAX_ROWS:.3g} a run holds in "
-                        "memory (about 1.4 GB): shorten the stop time or set a longer '# output_interval' in the "
-                        "scenario")
+    if rows > (MAX_ROWS if options.spool is None else MAX_SPOOLED_ROWS):
+        where = "holds in memory (about 1.4 GB)" if options.spool is None else "writes (about 14 GB on disk)"
+        bound = MAX_ROWS if options.spool is None else MAX_SPOOLED_ROWS
+        raise UserError(f"the run would keep {rows:.3g} rows of results, more than the {bound:.3g} a run {where}: "
+                        "shorten the stop time or set a longer '# output_interval' in the scenario")
     return grid
 
 
 MAX_TICKS = 1e9              # base steps a run may take (11 days at 1 ms; 'forever' otherwise)
 MAX_ROWS = 2.5e6             # results rows a run keeps in memory (70 outputs: 1.4 GB; 3600 s at 0.05 s: 72 000)
+MAX_SPOOLED_ROWS = 2.5e7     # rows a run spools to disk (RunOptions.spool; 1e6 s at 0.05 s: 2e7)
 
 
 def _ticks(duration: float, base: float, what: str) -> int:
@@ -289,19 +301,41 @@ def driven_series(scenario: Scenario, options: RunOptions) -> list[Series]:
     return [s for s in scenario.series if not overridden(s.target)]
 
 
-def _schedule(series: Series, var, step: float, count: int) -> np.ndarray:
-    """Value of a scenario column at each of `count` step starts of an FMU [SI]."""
-    values = np.array([convert(series.origin + f": {series.target}", v, series.unit, var.unit)
-                       for v in series.values])
-    for value, line in zip(values, series.lines):
-        check_range(var, float(value), f"{line}: column {series.target}")
-    times = np.arange(count) * step
-    if series.linear:
-        held = np.interp(times, series.times, values)
-    else:
-        held = values[np.clip(np.searchsorted(series.times, times, side="right") - 1, 0, None)]
-    start = float(var.start) if var.start is not None else 0.0
-    return np.where(times < series.times[0] - STEP_TOLERANCE, start, held)
+class Schedule:
+    """Scenario columns at an FMU's step starts [SI], one column per (series, variable):
+    row j is step j of `count`. Made BLOCK rows at a time when asked for (a whole run's
+    table would grow with its stop time: 400 MB a column at 1e6 s and 0.02 s); the values
+    are checked against the variables' ranges when the schedule is made."""
+    BLOCK = 65536
+
+    def __init__(self, columns: list[tuple[Series, object]], step: float, count: int) -> None:
+        self.columns = []
+        for series, var in columns:
+            values = np.array([convert(series.origin + f": {series.target}", v, series.unit, var.unit)
+                               for v in series.values])
+            for value, line in zip(values, series.lines):
+                check_range(var, float(value), f"{line}: column {series.target}")
+            self.columns.append((series, values, float(var.start) if var.start is not None else 0.0))
+        self.step, self.count = step, count
+        self.first, self.table = 0, np.empty((0, len(columns)))
+
+    def __getitem__(self, j: int) -> np.ndarray:
+        if not 0 <= j - self.first < len(self.table):
+            self.first = j - j % self.BLOCK
+            self.table = self.rows(self.first, min(self.first + self.BLOCK, self.count))
+        return self.table[j - self.first]
+
+    def rows(self, start: int, stop: int) -> np.ndarray:
+        """Rows start ... stop - 1 as a [step, column] array."""
+        times = np.arange(start, stop) * self.step
+        out = np.empty((len(times), len(self.columns)))
+        for c, (series, values, before) in enumerate(self.columns):
+            if series.linear:
+                held = np.interp(times, series.times, values)
+            else:
+                held = values[np.clip(np.searchsorted(series.times, times, side="right") - 1, 0, None)]
+            out[:, c] = np.where(times < series.times[0] - STEP_TOLERANCE, before, held)
+        return out
 
 
 class _StepPlan:
@@ -320,7 +354,7 @@ class _StepPlan:
         self.n_in = len(in_vrs)
         self.connected_view = self.calls.inputs[:self.n_conn]
         self.scheduled_view = self.calls.inputs[self.n_conn:]
-        self.schedule = np.column_stack(inst.schedules) if inst.schedules else None   # [step, input]
+        self.schedule = inst.schedule                  # [step, input]
 
 
 def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
@@ -368,16 +402,16 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                             "only inputs can vary in time (set parameters in a '# name = value' line)")
         if series.target in driven:
             raise UserError(f"{series.origin}: column {series.target} is driven by {driven[series.target]}")
-        count = math.ceil(n_ticks / inst.ratio)
-        inst.schedules.append(_schedule(series, var, inst.step, count))
+        inst.scheduled.append((series, var))
         scheduled_vrs[inst.name].append(var.valueReference)
+    for inst in instance_list:
+        if inst.scheduled:
+            inst.schedule = Schedule(inst.scheduled, inst.step, math.ceil(n_ticks / inst.ratio))
 
-    n_rows = n_ticks // out_ratio + 1 + (1 if n_ticks % out_ratio else 0)
-    data = np.empty((n_rows, len(columns)))     # pages taken as rows are written: an interrupted run holds only what it ran
-    row_ticks = np.zeros(n_rows, dtype=np.int64)
+    results = ResultRows(columns, options.spool)
     signal = np.zeros(len(columns))       # every FMU's latest outputs
     published = np.zeros(len(columns))    # Jacobi: the outputs of the steps that have ended
-    status, error, rows, do_steps = "ok", None, 0, 0
+    status, error, do_steps = "ok", None, 0
     sim_start = load_start
     stop = _InterruptFlag()
     try:
@@ -394,7 +428,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             inst.initialized = True
             reals = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "Real"}
             ints = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "Integer"}
-            first = {vr: sched[0] for vr, sched in zip(scheduled_vrs[inst.name], inst.schedules)}
+            first = dict(zip(scheduled_vrs[inst.name], inst.schedule[0])) if inst.schedule else {}
             if reals or first:
                 inst.slave.setReal([inst.variables[n].valueReference for n in reals] + list(first),
                                    list(reals.values()) + list(first.values()))
@@ -409,8 +443,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             np.copyto(published, signal)
         first_tick, save_at, print_of = _saved_state_plan(options, instance_list, system, steps, coupling, values,
                                                           base, n_ticks, signal, published)
-        data[0], row_ticks[0] = signal, first_tick
-        rows = 1
+        results.append(first_tick * base, signal)
         sim_start = time.perf_counter()
         jacobi = coupling == "jacobi"
         warning = FMI_WARNING
@@ -445,9 +478,7 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                 if not np.isfinite(signal).all():
                     bad = columns[int(np.argmin(np.isfinite(signal)))]
                     raise RunError(f"{bad} is not finite at t = {(k + 1) * base:g} s")
-                data[rows] = source
-                row_ticks[rows] = k + 1
-                rows += 1
+                results.append((k + 1) * base, source)
             if k + 1 == save_at:
                 saved_state.write(options.save_state[1], save_at, base, print_of(save_at),
                                   {i.name: i.slave for i in instance_list}, signal, published)
@@ -467,9 +498,10 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
         stop.restore()
         sim_end = time.perf_counter()
         _shutdown(instance_list)
-    if status == "failed" and rows == 0:
+    if status == "failed" and results.count == 0:
+        results.discard()
         raise RunError(error)
-    return RunResult(columns=result_columns(row_ticks[:rows] * base, data[:rows], columns), units=units,
+    return RunResult(columns=results.columns(), rows=results, units=units,
                      status=status, error=error, steps=steps, base_step=base,
                      coupling=coupling, stop_time=stop_time, load_time_s=sim_start - load_start,
                      simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=flat_parameters(values),
@@ -481,7 +513,7 @@ def _saved_state_plan(options: RunOptions, instance_list, system: System, steps,
     """(first tick, tick to save at or None, fingerprint of a tick) of a run with
     --resume / --save-state (saved_state.py); a resumed run's FMUs and signals are set from
     its file here."""
-    schedules = {i.name: (np.column_stack(i.schedules) if i.schedules else None, i.ratio) for i in instance_list}
+    schedules = {i.name: (i.schedule, i.ratio) for i in instance_list}
 
     def print_of(tick: int) -> str:
         return saved_state.fingerprint(system.kinds(), steps, coupling, values, schedules, tick)

@@ -34,7 +34,7 @@ from robofish.propulsor import propulsor, turning_force
 
 from .building import parameter_ranges
 from .errors import RunError, UserError
-from .master import (RunOptions, RunResult, _schedule, driven_series, flat_parameters, resolve_parameters,
+from .master import (RunOptions, RunResult, Schedule, driven_series, flat_parameters, resolve_parameters,
                      result_columns, timeline)
 from .scenario import Scenario
 from .system import System
@@ -158,10 +158,10 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
         var = ctrl_vars.get(var_name)
         if var is None or var.causality != "input":
             raise UserError(f"{series.origin}: {series.target} is not an input of {ctrl_name}")
-        schedules[var_name] = _schedule(series, var, steps[ctrl_name], n_samples)
+        schedules[var_name] = Schedule([(series, var)], steps[ctrl_name], n_samples)
 
     def command(name: str, j: int) -> float:
-        return float(schedules[name][j]) if name in schedules else float(p_ctrl[name])
+        return float(schedules[name][j][0]) if name in schedules else float(p_ctrl[name])
 
     rng = np.random.default_rng(int(p_cur["gm_seed"]))
     deviation, speed_now = 0.0, current.current_speed

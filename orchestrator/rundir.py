@@ -7,6 +7,7 @@ import json
 import os
 import platform
 import re
+import shutil
 from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping
@@ -75,10 +76,13 @@ def claim(out_dir: Path) -> None:
 
 def clear_run_outputs(out_dir: Path) -> None:
     """Remove what an earlier run wrote into `out_dir` (its results, summary, report and
-    figures), so that a run that fails leaves no older results beside its own summary. A
-    folder without a summary.json held no run, and nothing in it is touched."""
+    figures, the rows of a killed run), so that a run that fails leaves no older results
+    beside its own summary. A folder without a summary.json held no finished run, and
+    nothing else in it is touched."""
     from .report import FIGURES
     out_dir = Path(out_dir)
+    for spool in out_dir.glob(".rows.*"):          # a killed run's rows (runs.execute); this process holds the folder
+        shutil.rmtree(spool, ignore_errors=True)
     if not (out_dir / "summary.json").exists():
         return
     for name in (*RUN_FILES, *(f"{figure}.png" for figure in FIGURES)):
@@ -103,20 +107,26 @@ def write_results(out_dir: Path, table: Mapping[str, Any], units: dict[str, str]
     """results.csv from `table` (column name -> values: a dict of arrays or a DataFrame),
     headers 'name [unit]', every number in its shortest form that reads back exactly, NaN
     as an empty field. Written by Arrow's CSV writer: ten times faster than pandas'
-    (0.05 s against 0.42 s for 4500 rows of 62 columns)."""
+    (0.05 s against 0.42 s for 4500 rows of 62 columns), in chunks of WRITE_CHUNK rows."""
     import pyarrow
     import pyarrow.csv
     path = Path(out_dir) / "results.csv"
     names = list(table)
     header = ",".join(f"{c} [{units.get(c, '1')}]" for c in names) + "\n"
-    data = pyarrow.Table.from_arrays([_arrow_column(table[c]) for c in names], names=[f"c{i}" for i in range(len(names))])
+    rows = len(table[names[0]])
 
-    def write(tmp: Path) -> None:
+    def write(tmp: Path) -> None:               # WRITE_CHUNK rows at a time: memory bounded for any length
         with open(tmp, "wb") as out:
             out.write(header.encode())
-            pyarrow.csv.write_csv(data, out, pyarrow.csv.WriteOptions(include_header=False))
+            for start in range(0, rows, WRITE_CHUNK):
+                part = pyarrow.Table.from_arrays([_arrow_column(table[c][start:start + WRITE_CHUNK]) for c in names],
+                                                 names=[f"c{i}" for i in range(len(names))])
+                pyarrow.csv.write_csv(part, out, pyarrow.csv.WriteOptions(include_header=False))
     atomic_write(path, write)
     return path
+
+
+WRITE_CHUNK = 16384        # rows written to results.csv at a time
 
 
 def _arrow_column(values) -> pyarrow.Array:

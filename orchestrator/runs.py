@@ -4,7 +4,9 @@ results.csv and summary.json, then the figures and report.html. What an earlier 
 left in the folder is removed first (rundir.clear_run_outputs)."""
 from __future__ import annotations
 
+import os
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
@@ -32,10 +34,19 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
             from .monolithic import simulate_monolithic      # scipy: 1 s to import, only when asked
             result = simulate_monolithic(fish_system(), scenario, options)
         else:
-            result = simulate(fish_system(), scenario, fmu_dir, options, progress=progress)
+            spool = Path(out_dir) / f".rows.{os.getpid()}"     # the rows on disk while the run runs
+            result = simulate(fish_system(), scenario, fmu_dir, replace(options, spool=spool), progress=progress)
     except RunError as error:
         write_summary(out_dir, {"status": "failed", "error": str(error), **base})
         raise
+    try:
+        return _finish(result, scenario, out_dir, base, start, plots)
+    finally:
+        result.discard()
+
+
+def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float, plots: bool) -> dict:
+    """results.csv, summary.json with the metrics, figures and report of a run that ran."""
     try:
         write_results(out_dir, result.columns, result.units)
     except OSError as error:                     # a full disk: no results, the summary says why
@@ -65,7 +76,6 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
         **base,
     }
     summary.update(compute(result.columns, scenario.metrics) if result.status == "ok" else {})
-    del result                        # the figures read results.csv: its memory is not needed twice
     try:
         write_summary(out_dir, summary)
         if plots and summary["status"] == "ok":

@@ -43,13 +43,13 @@ def save_tick(time: float, base: float, ratios: list[int], n_ticks: int) -> int:
 def fingerprint(kinds: dict[str, str], steps: dict[str, float], coupling: str, values: dict, schedules: dict,
                 tick: int) -> str:
     """sha256 of what a continuation from `tick` depends on (module docstring); `schedules`
-    maps an instance to its [step, input] schedule matrix (or None)."""
+    maps an instance to (its master.Schedule or None, its ratio)."""
     digest = hashlib.sha256(json.dumps({"kinds": kinds, "steps": steps, "coupling": coupling,
                                         "values": values}, sort_keys=True, default=float).encode())
     for name in sorted(schedules):
         schedule, ratio = schedules[name]
         if schedule is not None:
-            digest.update(name.encode() + np.ascontiguousarray(schedule[:tick // ratio]).tobytes())
+            digest.update(name.encode() + np.ascontiguousarray(schedule.rows(0, tick // ratio)).tobytes())
     return digest.hexdigest()
 
 

@@ -1,0 +1,76 @@
+"""A run's result rows as the master produces them: buffered in chunks of CHUNK rows,
+kept in memory, or, given a spool folder, appended column by column to one file each
+there, so that a run's memory does not grow with its length.
+
+The columns come back (`columns`) as arrays: joined chunks in memory, or read-only
+memory maps of the column files, of which a reader touches only the columns it reads.
+The spool folder is the run's own (a hidden folder in its run directory) and `discard`
+removes it.
+"""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+CHUNK = 4096           # rows buffered before they are moved to memory or disk
+
+
+class ResultRows:
+    """Rows of (time [s], the named values), `append`ed one at a time."""
+
+    def __init__(self, names: list[str], spool: Path | None = None) -> None:
+        self.names = ["time", *names]
+        self.buffer = np.empty((CHUNK, len(self.names)))
+        self.filled = 0                  # rows in the buffer
+        self.count = 0                   # rows appended in all
+        self.chunks: list[np.ndarray] = []
+        self.spool = None if spool is None else Path(spool)
+        self.files = []
+        if self.spool is not None:
+            self.spool.mkdir(parents=True, exist_ok=True)
+            self.files = [open(self.spool / f"{i:04d}.f64", "wb") for i in range(len(self.names))]
+
+    def append(self, time: float, values: np.ndarray) -> None:
+        row = self.buffer[self.filled]
+        row[0] = time
+        row[1:] = values
+        self.filled += 1
+        self.count += 1
+        if self.filled == CHUNK:
+            self._move()
+
+    def _move(self) -> None:
+        """The buffered rows into memory or onto their column files."""
+        if not self.filled:
+            return
+        block = self.buffer[:self.filled]
+        if self.spool is None:
+            self.chunks.append(block.copy())
+        else:
+            for column, out in zip(np.ascontiguousarray(block.T), self.files):
+                out.write(column.tobytes())
+        self.filled = 0
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every column by name ("time" first), all rows appended so far."""
+        self._move()
+        if self.spool is None:
+            table = np.concatenate(self.chunks) if self.chunks else np.empty((0, len(self.names)))
+            self.chunks = [table]
+            return {name: table[:, i] for i, name in enumerate(self.names)}
+        for out in self.files:
+            out.flush()
+        if not self.count:
+            return {name: np.empty(0) for name in self.names}
+        return {name: np.memmap(self.spool / f"{i:04d}.f64", dtype=np.float64, mode="r", shape=(self.count,))
+                for i, name in enumerate(self.names)}
+
+    def discard(self) -> None:
+        """Close and remove the spool folder (the columns' memory maps then lose their files)."""
+        for out in self.files:
+            out.close()
+        self.files = []
+        if self.spool is not None:
+            shutil.rmtree(self.spool, ignore_errors=True)
