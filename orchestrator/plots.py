@@ -40,6 +40,7 @@ def _save(fig, path: Path) -> Path:
 
 
 POINTS = 2000       # buckets of a drawn time history (a figure is 900 px wide)
+FIGURE_ROWS = 500_000   # rows of results.csv the figures read at most (every k-th beyond: 1 GB a million rows less)
 
 
 def envelope(t: np.ndarray, y: np.ndarray, buckets: int = POINTS) -> tuple[np.ndarray, np.ndarray]:
@@ -56,6 +57,15 @@ def envelope(t: np.ndarray, y: np.ndarray, buckets: int = POINTS) -> tuple[np.nd
     low, high = start + np.nanargmin(runs, axis=1), start + np.nanargmax(runs, axis=1)
     picks = np.minimum(np.sort(np.stack([low, high], axis=1), axis=1).ravel(), len(y) - 1)
     return t[picks], y[picks]
+
+
+def thinned(*coordinates, points: int = 2 * POINTS) -> list[np.ndarray]:
+    """A path (a track in space) with at most about `points` of its samples, evenly
+    spaced, its last kept: a smooth path drawn the same, in a fraction of the memory."""
+    arrays = [np.asarray(c, dtype=float) for c in coordinates]
+    every = max(1, -(-len(arrays[0]) // points))
+    picks = np.unique(np.append(np.arange(0, len(arrays[0]), every), len(arrays[0]) - 1))
+    return [a[picks] for a in arrays]
 
 
 def _history(frame, out: Path, name: str, title: str, series: list[tuple[str, str, float]], ylabel: str) -> Path:
@@ -111,7 +121,8 @@ def surge_speed(frame, summary: dict, out: Path) -> list[Path]:
     for column, label, colour in (("body.u_r", "through the water u_r", "tab:blue"),
                                   ("body.u", "over the ground u", "tab:grey")):
         mean = frame[column][window].mean()
-        ax.plot(frame["time"], frame[column], lw=0.8, color=colour, label=f"surge velocity {label}")
+        ax.plot(*envelope(frame["time"].to_numpy(), frame[column].to_numpy()), lw=0.8, color=colour,
+                label=f"surge velocity {label}")
         ax.plot(frame["time"][window], np.full(window.sum(), mean), "--", color=colour,
                 label=f"cycle mean {mean:.3f} m/s")
     ax.set(xlabel="time [s]", ylabel="surge velocity [m/s]", title="Forward propulsion (paper Fig. 22)")
@@ -130,7 +141,7 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
     """Top view with the fish drawn every few seconds; manoeuvre distances annotated."""
     fish = fishdraw.run_fish(summary)
     fig, ax = plt.subplots(figsize=(7, 7))
-    ax.plot(frame["body.y"], frame["body.x"], lw=0.8, color="tab:blue", label="track (CG)")
+    ax.plot(*thinned(frame["body.y"], frame["body.x"]), lw=0.8, color="tab:blue", label="track (CG)")
     times = frame["time"].to_numpy()
     every = max(1, int(round(len(frame) / 12)))
     for i in range(0, len(frame), every):
@@ -156,7 +167,7 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
 def trajectory_3d(frame, summary: dict, out: Path) -> list[Path]:
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(frame["body.y"], frame["body.x"], frame["body.z"], lw=1.0)
+    ax.plot(*thinned(frame["body.y"], frame["body.x"], frame["body.z"]), lw=1.0)
     ax.set(xlabel="east y [m]", ylabel="north x [m]", zlabel="depth z [m]", title="3D trajectory (Figs. 8-9)")
     ax.invert_zaxis()
     return [_save(fig, out / "trajectory_3d.png")]
@@ -204,9 +215,10 @@ BY_METRICS = {"forward": [surge_speed], "drift": [surge_speed], "turning": [], "
 
 
 def all_figures(run_dir: Path) -> list[Path]:
-    """Every figure for a run directory; returns their paths."""
+    """Every figure for a run directory; returns their paths. Of a run longer than
+    FIGURE_ROWS rows every k-th row is drawn (memory bounded; extremes between them lost)."""
     run_dir = Path(run_dir)
-    frame, _ = read_results(run_dir)
+    frame, _ = read_results(run_dir, max_rows=FIGURE_ROWS)
     summary = json.loads((run_dir / "summary.json").read_text())
     figures = list(COMMON)
     for name in summary.get("scenario", {}).get("metrics", []):

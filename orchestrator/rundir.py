@@ -142,8 +142,9 @@ def _arrow_column(values) -> pyarrow.Array:
 READ_CHUNK = 8192          # rows parsed at a time by read_results
 
 
-def read_results(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
-    """A results.csv as (frame with bare names, name -> unit), every column float64. The
+def read_results(path: Path, max_rows: int | None = None) -> tuple[pd.DataFrame, dict[str, str]]:
+    """A results.csv as (frame with bare names, name -> unit), every column float64; with
+    `max_rows`, every k-th row only, k the smallest that keeps at most max_rows. The
     rows are parsed in chunks into one array (the frame's memory, about 8 bytes a value,
     plus a chunk: pandas' one-piece parse took three times the frame). UserError naming
     the file if it is missing, not a results CSV, or its first column is not time."""
@@ -154,16 +155,18 @@ def read_results(path: Path) -> tuple[pd.DataFrame, dict[str, str]]:
     try:
         with open(path, "rb") as f:
             rows = sum(block.count(b"\n") for block in iter(lambda: f.read(1 << 20), b"")) - 1
-        chunks = pd.read_csv(path, dtype=np.float64, chunksize=READ_CHUNK)
+        every = max(1, -(-rows // max_rows)) if max_rows else 1
+        chunks = pd.read_csv(path, dtype=np.float64, chunksize=READ_CHUNK * every)
         header, values, filled = [], None, 0
         for chunk in chunks:
+            block = chunk.to_numpy()[::every]              # chunks are multiples of `every` rows long
             if values is None:
                 header = list(chunk.columns)
-                values = np.empty((max(rows, len(chunk)), len(header)))
-            if filled + len(chunk) > len(values):          # a last line without its newline
-                values = np.concatenate([values, np.empty((filled + len(chunk) - len(values), len(header)))])
-            values[filled:filled + len(chunk)] = chunk.to_numpy()
-            filled += len(chunk)
+                values = np.empty((max(-(-rows // every), len(block)), len(header)))
+            if filled + len(block) > len(values):          # a last line without its newline
+                values = np.concatenate([values, np.empty((filled + len(block) - len(values), len(header)))])
+            values[filled:filled + len(block)] = block
+            filled += len(block)
     except FileNotFoundError:
         raise UserError(f"{path}: no results file") from None
     except IsADirectoryError:

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -87,6 +88,10 @@ def test_sigkill_mid_run_leaves_nothing_in_the_temporary_folder_and_the_fmus_unp
         child.communicate(timeout=60)
         assert child.returncode == -signal.SIGKILL
         assert list(scratch.iterdir()) == []
+    assert [p.name for p in out.glob(".rows.*")]                # the killed run's spooled rows ...
+    assert run("run", "forward", "--stop-time", "1", "--fmu-dir", str(fmu_dir), "--no-plots", "--quiet",
+               "--out", str(out), env=env)[0] == 0
+    assert not list(out.glob(".rows.*"))                          # ... removed by the next run there
     entries = sorted(p.name for p in (cache / "fmus").iterdir())
     assert [e.rsplit("-", 1)[0] for e in entries] == ["FishBody", "FishController", "FishCurrent", "FishPropulsion"]
     assert all((cache / "fmus" / e / ".complete").exists() for e in entries)
@@ -231,3 +236,15 @@ def test_render_video_into_a_new_folder_writes_the_video_whole(fmu_dir, tmp_path
     assert sorted(p.name for p in target.parent.iterdir()) == ["f.mp4", "f.mp4.truth.json"]
     code, err = run("render-video", str(run_dir), "--out", str(tmp_path / "g.mp4"), "--scale", "inf")
     assert code == 2 and "--fps and --scale must be positive finite numbers" in err
+
+
+def test_long_results_are_read_for_figures_every_kth_row(tmp_path):
+    """The figures of a run longer than plots.FIGURE_ROWS read every k-th row (bounded
+    memory); the rows read are the file's own."""
+    from orchestrator.rundir import read_results, write_results
+    n = 20_011
+    write_results(tmp_path, {"time": np.arange(n) * 0.05, "body.x": np.sin(np.arange(n))}, {"time": "s", "body.x": "m"})
+    whole, _ = read_results(tmp_path)
+    thin, units = read_results(tmp_path, max_rows=1000)
+    assert len(whole) == n and len(thin) == 953 <= 1000 and units == {"time": "s", "body.x": "m"}   # every 21st
+    assert np.array_equal(thin.to_numpy(), whole.to_numpy()[::21])
