@@ -484,14 +484,19 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                                   {i.name: i.slave for i in instance_list}, signal, published)
             if progress is not None and k % 1000 == 0:
                 progress(k, n_ticks)
+        results.store()
     except RunError as failure:
         status, error = "failed", str(failure)
     except KeyboardInterrupt:
         status, error = "interrupted", stop.reason()
     except UserError:                       # a saved state that does not fit: nothing ran
+        results.discard()
         raise
+    except OSError as failure:              # the result rows could not be stored (a full disk)
+        status, error = "failed", f"cannot store the result rows in {options.spool}: {failure.strerror or failure}"
     except Exception as failure:            # an fmpy call that raised: name the instance
         if not any(i.initialized for i in instance_list):
+            results.discard()
             raise
         status, error = "failed", f"{failure}; FMU messages: {_messages(instance_list)}"
     finally:

@@ -51,6 +51,7 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
         write_results(out_dir, result.columns, result.units)
     except OSError as error:                     # a full disk: no results, the summary says why
         reason = f"cannot write {Path(out_dir) / 'results.csv'}: {error.strerror or error}"
+        result.discard()                         # the spooled rows' space, for the summary
         _try_summary(out_dir, {"status": "failed", "error": reason, **base})
         raise RunError(reason) from None
     wall = time.perf_counter() - start

@@ -157,7 +157,7 @@ def test_an_fmu_without_its_resources_is_refused_before_it_is_loaded(fmu_dir, tm
 
 @pytest.mark.parametrize("options, message", [
     (("--stop-time", "1e7"), "rows of results"),                       # 90.9 GiB allocated before
-    (("--stop-time", "1e6"), "rows of results"),                       # 9.6 GB committed before
+    (("--stop-time", "2e6"), "rows of results"),                       # 4e7 rows: over the 2.5e7 a run spools
     (("--step", "current=1e-9"), "steps of 1e-09 s"),                  # ran for ever before
     (("--monolithic", "--stop-time", "1e12"), "steps of"),             # grew to 15 GB before
 ])
