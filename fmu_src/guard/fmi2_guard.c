@@ -312,7 +312,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     else if (!resources)
         problem = "no fmuResourceLocation";
     if (!problem) {
-        g->inner = inner.instantiate(name, type, guid, resources, &g->mine, visible, fmi2True);
+        g->inner = inner.instantiate(g->name, type, guid, resources, &g->mine, visible, fmi2True);
         if (!g->inner)
             problem = "pythonfmu could not instantiate the model (see the messages above)";
     }
@@ -345,7 +345,7 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean logging_on, s
     for (size_t i = 0; i < g->n_categories; i++)
         free(g->categories[i]);
     free(g->categories);
-    g->categories = n ? calloc(n, sizeof *g->categories) : NULL;
+    g->categories = n && categories ? calloc(n, sizeof *g->categories) : NULL;
     g->n_categories = g->categories ? n : 0;
     for (size_t i = 0; i < g->n_categories; i++)
         g->categories[i] = strdup(categories[i] ? categories[i] : "");
