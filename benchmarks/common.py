@@ -1,13 +1,15 @@
-"""What the small benchmarks share: printing a result and saving it as JSON."""
+"""What the small benchmarks share: printing a result and, with --record, saving it as JSON."""
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
 
-def report(result: dict, path: Path) -> None:
-    """Print `result` one key a line (floats to 3 decimals) and write it to `path`."""
+def report(result: dict, path: Path, record: bool) -> None:
+    """Print `result` one key a line (floats to 3 decimals); with `record`, also write it
+    to `path` (a tracked file: only when asked, `--record`)."""
     width = max(len(k) for k in result) + 2
     for key, value in result.items():
         print(f"{key:{width}s}{value:.3f}" if isinstance(value, float) else f"{key:{width}s}{value}")
-    Path(path).write_text(json.dumps(result, indent=2))
+    if record:
+        Path(path).write_text(json.dumps(result, indent=2))

@@ -6,9 +6,11 @@ real-time factor, doStep calls per second, the time per FMU and in the master; t
 scenario with `--monolithic` and in a loop over the same FMU classes without FMI, as
 ratios measured in the same run. Also a 3600 s run's peak memory (not with --quick), the
 same SSP in ecospy's C++ master against the orchestrator, and a cProfile of the
-trajectory run. Prints a table, writes benchmarks/results.json,
-benchmarks/trajectory.prof (+ .txt) and docs/performance.md. Timings are measured, never
-asserted: the machine is shared, compare ratios within one run.
+trajectory run. Prints a table; with `--record` (a full run only) also writes the tracked
+benchmarks/results.json, benchmarks/trajectory.prof.txt, a line of benchmarks/history.jsonl
+and docs/performance.md; without it nothing tracked changes. `--profile FILE` keeps the
+binary cProfile. Timings are measured, never asserted: the machine is shared, compare
+ratios within one run.
 """
 from __future__ import annotations
 
@@ -43,7 +45,7 @@ REPEATS = 3             # process runs per scenario: the median is reported, and
 # 0.05 s in two sub-steps, propulsion 0.1 s).
 TRAJECTORY_AT_100_HZ = ("--step", "body=0.01", "--step", "propulsion=0.01", "--step", "controller=0.02",
                         "--set", "body.max_substep=0.005")      # orchestrator run options
-HISTORY = HERE / "history.jsonl"     # one line per full run (benchmarks/run.py without --quick)
+HISTORY = HERE / "history.jsonl"     # one line per recorded run (benchmarks/run.py --record)
 KERNEL_MODES = {"aot": {}, "jit": {"ROBOFISH_AOT": "0"}, "python": {"ROBOFISH_JIT": "0"}}
 
 
@@ -145,17 +147,18 @@ class _environment:
                 os.environ[key] = value
 
 
-def profile_trajectory(stop: float | None) -> str:
-    """cProfile of the trajectory run in this process; top functions as text."""
+def profile_trajectory(stop: float | None, keep: Path | None = None) -> str:
+    """cProfile of the trajectory run in this process; top functions as text (the binary
+    profile written to `keep` if given)."""
     scenario = load_scenario(REPO / "scenarios" / "trajectory.csv")
     profiler = cProfile.Profile()
     profiler.enable()
     simulate(fish_system(), scenario, DEFAULT_BUILD_DIR, RunOptions(stop_time=stop))
     profiler.disable()
-    profiler.dump_stats(HERE / "trajectory.prof")
+    if keep is not None:
+        profiler.dump_stats(keep)
     text = io.StringIO()
     pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(25)
-    (HERE / "trajectory.prof.txt").write_text(text.getvalue())
     return text.getvalue()
 
 
@@ -255,7 +258,12 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_STOP:g} s runs, no 3600 s memory run")
     parser.add_argument("--rewrite-doc", action="store_true",
                         help="only write docs/performance.md again from benchmarks/results.json (no runs)")
+    parser.add_argument("--record", action="store_true",
+                        help="write the tracked results, profile text, history line and docs/performance.md")
+    parser.add_argument("--profile", type=Path, metavar="FILE", help="keep the trajectory run's binary cProfile")
     args = parser.parse_args()
+    if args.record and args.quick:
+        parser.error("--record documents a full run: not with --quick")
     if args.rewrite_doc:
         results = json.loads((HERE / "results.json").read_text())
         write_doc(results, markdown(results), (HERE / "trajectory.prof.txt").read_text())
@@ -273,21 +281,24 @@ def main() -> None:
             wall, memory, _ = timed_process(orchestrator("run", "forward", "--stop-time", "3600", "--out",
                                                          str(out / "long"), "--quiet", "--no-plots"))
             long_run = {"simulated_s": 3600.0, "process_wall_s": wall, "peak_memory_mb": memory}
-    profile = profile_trajectory(stop)
+    profile = profile_trajectory(stop, args.profile)
     ecos = ecospy_comparison(stop or 60.0)
     results = {"machine": {**machine(), "python_loop_1e7_s": [probe_before, python_loop_s()]}, "quick": args.quick, "scenarios": rows, "kernel_modes": modes,
                "long_run_3600_s": long_run, "ecospy": ecos, "date": time.strftime("%Y-%m-%d %H:%M:%S")}
-    (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    if not args.quick:
-        with open(HISTORY, "a") as history:
-            history.write(json.dumps(history_line(results)) + "\n")
     table = markdown(results)
     print(table)
     print(modes_markdown(modes))
     if long_run:
         print(f"3600 s forward run: {long_run['process_wall_s']:.1f} s, peak {long_run['peak_memory_mb']:.0f} MB")
     print(ecospy_line(ecos))
-    write_doc(results, table, profile)
+    if args.record:
+        (HERE / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+        (HERE / "trajectory.prof.txt").write_text(profile)
+        with open(HISTORY, "a") as history:
+            history.write(json.dumps(history_line(results)) + "\n")
+        write_doc(results, table, profile)
+    else:
+        print("(nothing recorded: --record writes benchmarks/results.json and docs/performance.md)")
 
 
 def ecospy_line(ecos: dict) -> str:
@@ -342,7 +353,7 @@ def write_doc(results: dict, table: str, profile: str) -> None:
     top = "\n".join(profile.splitlines()[:40])
     text = f"""# Performance
 
-Generated by `python benchmarks/run.py{' --quick' if results['quick'] else ''}` on {results['date']}; do not edit by
+Generated by `python benchmarks/run.py --record` on {results['date']}; do not edit by
 hand. Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']} ({m['platform']}). The machine is
 shared and its speed drifts by 2-4x within an hour (seen: the probe below took 0.42 s and 1.95 s forty
 minutes apart): every process time is the median of {REPEATS} runs (the least in brackets),
@@ -415,7 +426,7 @@ The trajectory with the physics kernels (robofish.jit) compiled ahead of time by
 | FMU outputs kept as one list, served by get_real as a copy (was: 19 to 22 attributes set and fetched by name each step); the last call's value-reference list compared, not hashed | 2.42-2.82 s | 2.06-2.50 s |
 | the trajectory's controller and body at 20 Hz, the body in two RK4 sub-steps (tracking: path within 1.1 mm and 0.09 deg of the 50 Hz run, RMS errors within 0.1 mm and 0.003 deg; error against the monolithic reference 7.7e-5 -> 7.9e-5 m) | 54 000 doSteps, 2.34 s | 27 000, 1.09 s |
 
-## Profile of the trajectory run (top 25 by own time; full profile in benchmarks/trajectory.prof)
+## Profile of the trajectory run (top 25 by own time; `--profile FILE` keeps the full profile)
 
 ```text
 {top}

@@ -2,7 +2,7 @@
 
 Runs the same forward-speed sweep (frequency grid) on a LocalCluster of 1 and of 2
 worker processes, each from scratch (cluster start-up included), and prints runs per
-minute and the speed-up; writes benchmarks/sweep_results.json. Measured, not assumed:
+minute and the speed-up; with --record writes benchmarks/sweep_results.json. Measured, not assumed:
 the machine has 2 cores, shared.
 """
 from __future__ import annotations
@@ -36,13 +36,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=8)
     parser.add_argument("--stop-time", type=float, default=20.0)
+    parser.add_argument("--record", action="store_true", help="write benchmarks/sweep_results.json (tracked)")
     args = parser.parse_args()
     walls = {w: sweep(w, args.runs, args.stop_time) for w in (1, 2)}
     result = {"runs": args.runs, "stop_time_s": args.stop_time, "cores": os.cpu_count(),
               **{f"wall_s_{w}_workers": t for w, t in walls.items()},
               **{f"runs_per_minute_{w}_workers": 60 * args.runs / t for w, t in walls.items()},
               "speed_up_2_over_1": walls[1] / walls[2]}
-    report(result, HERE / "sweep_results.json")
+    report(result, HERE / "sweep_results.json", args.record)
     return 0
 
 

@@ -3,7 +3,7 @@
 Simulates the turning circle (so that the fish stays in view), renders a 640x480,
 25 fps top-view video of its steady turn (noise, texture and a lighting drift) and times `orchestrator analyze-video` on it in a fresh
 process (start-up included), against the video's own duration. Prints the numbers and
-writes benchmarks/video_results.json. Measured, never asserted.
+with --record writes benchmarks/video_results.json. Measured, never asserted.
 """
 from __future__ import annotations
 
@@ -51,9 +51,10 @@ def run(seconds: float) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0, help="video length [s] (default 30)")
+    parser.add_argument("--record", action="store_true", help="write benchmarks/video_results.json (tracked)")
     args = parser.parse_args()
     result = run(args.seconds)
-    report(result, HERE / "video_results.json")
+    report(result, HERE / "video_results.json", args.record)
     return 0
 
 
