@@ -53,14 +53,15 @@ class ResultRows:
         try:
             if not self.files:
                 self.spool.mkdir(parents=True, exist_ok=True)
-                self.files = [open(self.spool / f"{i:04d}.f64", "wb") for i in range(len(self.names))]
+                self.files = [open(self.spool / f"{i:04d}.f64", "wb", buffering=0) for i in range(len(self.names))]
             for column, out in zip(np.ascontiguousarray(block.T), self.files):
-                out.write(column.tobytes())
-                out.flush()
+                data = memoryview(column.tobytes())
+                while data:                          # unbuffered: a short write is written on
+                    data = data[out.write(data):]
         except OSError:                  # a full disk: the rows stored before are kept, these dropped
-            for out in self.files:
-                out.truncate(self.stored * 8)
             self.count, self.filled = self.stored, 0
+            for out in self.files:
+                out.truncate(self.stored * 8)        # only ever shrinks a file: needs no space
             raise
         self.stored += self.filled
         self.filled = 0
