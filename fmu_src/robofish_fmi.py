@@ -115,18 +115,14 @@ class FishFmu(Fmi2Slave):
     # and compared, and the outputs in their own order are one list copy.
     def get_real(self, vrs: list[int]) -> list[float]:
         if vrs != self.get_key:
-            problem = self._access_problem("fmi2GetReal", vrs, Real)
-            if problem:
-                self.log(problem, Fmi2Status.error)
+            if self._refused("fmi2GetReal", vrs, Real):
                 return [math.nan] * len(vrs)
             self.get_key, self.get_reader = list(vrs), self._reader(vrs)
         return self.get_reader()
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         if vrs != self.set_key or self.set_initialised is not self.initialised:
-            problem = self._access_problem("fmi2SetReal", vrs, Real, values)
-            if problem:
-                self.log(problem, Fmi2Status.error)
+            if self._refused("fmi2SetReal", vrs, Real, values):
                 return
             self.set_key, self.set_names = list(vrs), tuple(self.real_names[vr] for vr in vrs)
             self.set_initialised = self.initialised
@@ -141,40 +137,33 @@ class FishFmu(Fmi2Slave):
 
     # pythonfmu's getters and setters of the other types, checked the same way
     def get_integer(self, vrs: list[int]) -> list[int]:
-        return self._checked_get("fmi2GetInteger", vrs, Integer, 0) or super().get_integer(vrs)
+        return [0] * len(vrs) if self._refused("fmi2GetInteger", vrs, Integer) else super().get_integer(vrs)
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
-        return self._checked_get("fmi2GetBoolean", vrs, Boolean, False) or super().get_boolean(vrs)
+        return [False] * len(vrs) if self._refused("fmi2GetBoolean", vrs, Boolean) else super().get_boolean(vrs)
 
     def get_string(self, vrs: list[int]) -> list[str]:
-        return self._checked_get("fmi2GetString", vrs, String, "") or super().get_string(vrs)
+        return [""] * len(vrs) if self._refused("fmi2GetString", vrs, String) else super().get_string(vrs)
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        if self._checked_set("fmi2SetInteger", vrs, Integer, values):
+        if not self._refused("fmi2SetInteger", vrs, Integer, values):
             super().set_integer(vrs, values)
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        if self._checked_set("fmi2SetBoolean", vrs, Boolean, values):
+        if not self._refused("fmi2SetBoolean", vrs, Boolean, values):
             super().set_boolean(vrs, values)
 
     def set_string(self, vrs: list[int], values: list[str]) -> None:
-        if self._checked_set("fmi2SetString", vrs, String, values):
+        if not self._refused("fmi2SetString", vrs, String, values):
             super().set_string(vrs, values)
 
-    def _checked_get(self, call: str, vrs: list[int], kind: type, blank: Any) -> list | None:
-        """`blank` for each of `vrs` and an error logged if `call` may not read them, else None."""
-        problem = self._access_problem(call, vrs, kind)
-        if problem:
-            self.log(problem, Fmi2Status.error)
-            return [blank] * len(vrs)
-        return None
-
-    def _checked_set(self, call: str, vrs: list[int], kind: type, values: list) -> bool:
-        """True if `call` may set `vrs` to `values`; else an error logged."""
+    def _refused(self, call: str, vrs: list[int], kind: type, values: list | None = None) -> bool:
+        """True, and the reason logged as an error, if `call` may not read (`values` None)
+        or set the variables `vrs` (`_access_problem`)."""
         problem = self._access_problem(call, vrs, kind, values)
         if problem:
             self.log(problem, Fmi2Status.error)
-        return not problem
+        return problem is not None
 
     def _access_problem(self, call: str, vrs: list[int], kind: type, values: list | None = None) -> str | None:
         """Why `call` may not read (`values` None) or set the variables `vrs`, None if it may:

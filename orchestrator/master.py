@@ -177,9 +177,9 @@ def timeline(system: System, scenario: Scenario, options: RunOptions) -> Timelin
     grid = Timeline(stop_time, steps, base, _ticks(stop_time, base, "stop time"),
                     _ticks(options.output_interval or scenario.output_interval, base, "output interval"))
     rows = grid.n_ticks // grid.out_ratio + 2
-    if rows > (MAX_ROWS if options.spool is None else MAX_SPOOLED_ROWS):
-        where = "holds in memory (about 1.4 GB)" if options.spool is None else "writes (about 14 GB on disk)"
-        bound = MAX_ROWS if options.spool is None else MAX_SPOOLED_ROWS
+    bound, where = ((MAX_ROWS, "holds in memory (about 1.4 GB)") if options.spool is None
+                    else (MAX_SPOOLED_ROWS, "writes (about 14 GB on disk)"))
+    if rows > bound:
         raise UserError(f"the run would keep {rows:.3g} rows of results, more than the {bound:.3g} a run {where}: "
                         "shorten the stop time or set a longer '# output_interval' in the scenario")
     return grid
@@ -231,21 +231,22 @@ def _missing_files(path: Path, md) -> str | None:
     loads (resources/slavemodule.txt and the script)."""
     import platform
     import zipfile
-    names = set(zipfile.ZipFile(path).namelist())
     folder = {"Linux": "linux64", "Windows": "win64", "Darwin": "darwin64"}.get(platform.system(), "linux64")
     binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{'.dll' if folder == 'win64' else '.so' if folder == 'linux64' else '.dylib'}"
-    if binary not in names:
-        return binary
-    if GUARD_MARKER in names and folder == "linux64":
-        inner = zipfile.ZipFile(path).read(GUARD_MARKER).decode().strip()
-        if inner not in names:
-            return inner
-    if "PythonFMU" in (md.generationTool or ""):
-        if "resources/slavemodule.txt" not in names:
-            return "resources/slavemodule.txt"
-        module = zipfile.ZipFile(path).read("resources/slavemodule.txt").decode().strip()
-        if f"resources/{module}.py" not in names:
-            return f"resources/{module}.py"
+    with zipfile.ZipFile(path) as archive:
+        names = set(archive.namelist())
+        if binary not in names:
+            return binary
+        if GUARD_MARKER in names and folder == "linux64":
+            inner = archive.read(GUARD_MARKER).decode().strip()
+            if inner not in names:
+                return inner
+        if "PythonFMU" in (md.generationTool or ""):
+            if "resources/slavemodule.txt" not in names:
+                return "resources/slavemodule.txt"
+            module = archive.read("resources/slavemodule.txt").decode().strip()
+            if f"resources/{module}.py" not in names:
+                return f"resources/{module}.py"
     return None
 
 

@@ -277,11 +277,18 @@ static int begin(Guard *g, int phases, const char *call)
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
-static void free_guard(Guard *g)
+static void free_categories(Guard *g)
 {
     for (size_t i = 0; i < g->n_categories; i++)
         free(g->categories[i]);
     free(g->categories);
+    g->categories = NULL;
+    g->n_categories = 0;
+}
+
+static void free_guard(Guard *g)
+{
+    free_categories(g);
     free(g->name);
     free(g);
 }
@@ -342,9 +349,7 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean logging_on, s
     Guard *g = c;
     if (!g)
         return fmi2Error;
-    for (size_t i = 0; i < g->n_categories; i++)
-        free(g->categories[i]);
-    free(g->categories);
+    free_categories(g);
     g->categories = n && categories ? calloc(n, sizeof *g->categories) : NULL;
     g->n_categories = g->categories ? n : 0;
     for (size_t i = 0; i < g->n_categories; i++)
