@@ -92,9 +92,10 @@ class RunResult:
     rows: ResultRows | None = None        # where the columns live (the master's runs)
 
     def discard(self) -> None:
-        """Free the columns' spool files (RunOptions.spool), if any."""
+        """Free the columns' spool files (RunOptions.spool), if any, and their memory maps."""
         if self.rows is not None:
             self.rows.discard()
+            self.columns = {}
 
     @functools.cached_property
     def frame(self) -> pd.DataFrame:

@@ -10,6 +10,7 @@ with its cycle mean (Fig. 22), zig-zag runs yaw and bias (Figs. 24-25).
 """
 from __future__ import annotations
 
+import gc
 import json
 import math
 from pathlib import Path
@@ -21,8 +22,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import fishdraw  # noqa: E402
-from .metrics import FREQUENCY, heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
-from .rundir import atomic_write, read_results  # noqa: E402
+from .metrics import FREQUENCY, column, heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
+from .rundir import atomic_write, read_columns  # noqa: E402
 
 SNAME = {"x": "north x", "y": "east y", "z": "depth z", "phi": "roll phi", "theta": "pitch theta",
          "psi": "yaw psi", "u": "surge u", "v": "sway v", "w": "heave w", "p": "roll rate p",
@@ -36,27 +37,40 @@ def _save(fig, path: Path) -> Path:
         atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format=path.suffix.lstrip(".")))
     finally:
         plt.close(fig)
+        gc.collect()            # a figure is a reference cycle: its renderer's memory is freed only now
     return path
 
 
 POINTS = 2000       # buckets of a drawn time history (a figure is 900 px wide)
-FIGURE_ROWS = 500_000   # rows of results.csv the figures read at most (every k-th beyond: 1 GB a million rows less)
+FIGURE_ROWS = 200_000   # rows of results.csv the figures read at most (every k-th beyond): 8 bytes a value
+FIGURE_COLUMNS = ("body.*", "propulsion.[XYZKMN]", "controller.[XYZKMN]", "propulsion.theta_*", "propulsion.tip_y",
+                  "controller.e_*", "controller.tail_bias", "controller.heading", FREQUENCY)   # what they draw
 
 
-def envelope(t: np.ndarray, y: np.ndarray, buckets: int = POINTS) -> tuple[np.ndarray, np.ndarray]:
-    """(t, y) thinned for drawing: in each of `buckets` runs of samples its lowest and its
-    highest, in their order, so that a long run's oscillation is drawn as its band (every
-    extreme kept) at the cost of a short one's; the samples as they are when fewer."""
+def band(t: np.ndarray, y: np.ndarray, buckets: int = POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(first time, lowest, highest value) of each of `buckets` runs of samples, NaN
+    ignored, when there are more than 2 * buckets samples; None when fewer."""
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     if len(y) <= 2 * buckets:
-        return t, y
+        return None
     size = -(-len(y) // buckets)
-    pad = size * buckets - len(y)
-    runs = np.concatenate([y, np.full(pad, y[-1])]).reshape(buckets, size)
-    start = np.arange(buckets) * size
-    low, high = start + np.nanargmin(runs, axis=1), start + np.nanargmax(runs, axis=1)
-    picks = np.minimum(np.sort(np.stack([low, high], axis=1), axis=1).ravel(), len(y) - 1)
-    return t[picks], y[picks]
+    starts = t[::size]                             # at most `buckets` runs, the last one maybe shorter
+    runs = np.concatenate([y, np.full(size * len(starts) - len(y), y[-1])]).reshape(len(starts), size)
+    return starts, np.fmin.reduce(runs, axis=1), np.fmax.reduce(runs, axis=1)
+
+
+def draw(ax, t: np.ndarray, y: np.ndarray, label: str, **style) -> None:
+    """A time history: its samples as a line, or, when too many to draw one by one, its
+    band (`band`) filled, every extreme kept; a line of a long oscillation is that band
+    drawn stroke by stroke, which takes Agg memory in proportion to the strokes' length
+    (50 MB for a 900 px figure of a wrapped yaw)."""
+    drawn = band(t, y)
+    if drawn is None:
+        ax.plot(t, y, label=label, **style)
+    else:
+        style = {k: v for k, v in style.items() if k != "lw"}
+        style["alpha"] = 0.5 * style.get("alpha", 1.0)     # bands over one another stay visible
+        ax.fill_between(*drawn, label=label, linewidth=0, **style)
 
 
 def thinned(*coordinates, points: int = 2 * POINTS) -> list[np.ndarray]:
@@ -71,8 +85,8 @@ def thinned(*coordinates, points: int = 2 * POINTS) -> list[np.ndarray]:
 def _history(frame, out: Path, name: str, title: str, series: list[tuple[str, str, float]], ylabel: str) -> Path:
     """One figure of time histories: series are (column, label, scale to the unit shown)."""
     fig, ax = plt.subplots(figsize=(9, 4))
-    for column, label, scale in series:
-        ax.plot(*envelope(frame["time"].to_numpy(), frame[column].to_numpy() * scale), lw=0.9, label=label)
+    for key, label, scale in series:
+        draw(ax, column(frame, "time"), column(frame, key) * scale, label, lw=0.9)
     ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
     ax.grid(True)
     ax.legend(loc="best")
@@ -95,8 +109,8 @@ def histories(frame, summary: dict, out: Path) -> list[Path]:
     for kind, names, unit, fig_no in (("forces", "XYZ", "N", 20), ("moments", "KMN", "N m", 21)):
         fig, ax = plt.subplots(figsize=(9, 4))
         for n in names:
-            total = frame[f"propulsion.{n}"].to_numpy() + frame[f"controller.{n}"].to_numpy()
-            ax.plot(*envelope(frame["time"].to_numpy(), total), lw=0.8, label=f"{n} (tail + controller)")
+            total = column(frame, f"propulsion.{n}") + column(frame, f"controller.{n}")
+            draw(ax, column(frame, "time"), total, f"{n} (tail + controller)", lw=0.8)
         ax.set(xlabel="time [s]", ylabel=f"{kind[:-1]} [{unit}]", title=f"Body {kind} (Fig. {fig_no})")
         ax.grid(True)
         ax.legend(loc="best")
@@ -118,22 +132,24 @@ def surge_speed(frame, summary: dict, out: Path) -> list[Path]:
     with the cycle mean of each."""
     fig, ax = plt.subplots(figsize=(9, 4))
     window = whole_cycles_window(frame)
-    for column, label, colour in (("body.u_r", "through the water u_r", "tab:blue"),
-                                  ("body.u", "over the ground u", "tab:grey")):
-        mean = frame[column][window].mean()
-        ax.plot(*envelope(frame["time"].to_numpy(), frame[column].to_numpy()), lw=0.8, color=colour,
-                label=f"surge velocity {label}")
-        ax.plot(frame["time"][window], np.full(window.sum(), mean), "--", color=colour,
-                label=f"cycle mean {mean:.3f} m/s")
+    t = column(frame, "time")
+    for name, label, colour in (("body.u_r", "through the water u_r", "tab:blue"),
+                                ("body.u", "over the ground u", "tab:grey")):
+        speed = column(frame, name)
+        mean = speed[window].mean()
+        draw(ax, t, speed, f"surge velocity {label}", lw=0.8, color=colour)
+        ax.plot(t[window][[0, -1]], [mean, mean], "--", color=colour, zorder=3, label=f"cycle mean {mean:.3f} m/s")
     ax.set(xlabel="time [s]", ylabel="surge velocity [m/s]", title="Forward propulsion (paper Fig. 22)")
     ax.grid(True)
     ax.legend(fontsize=8)
     return [_save(fig, out / "surge_speed.png")]
 
 
-def _outline_ned(fish: dict, row) -> list[tuple[np.ndarray, np.ndarray]]:
-    theta = [row[f"propulsion.theta_{i}"] for i in range(1, len(fish.link_lengths) + 1)]
-    place = lambda xb, yb: fishdraw.to_ned(xb, yb, row["body.x"], row["body.y"], row["body.psi"])  # noqa: E731
+def _outline_ned(fish: dict, frame, i: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The hull and the tail chain of row `i` in the NED frame."""
+    theta = [column(frame, f"propulsion.theta_{k}")[i] for k in range(1, len(fish.link_lengths) + 1)]
+    x, y, psi = (column(frame, f"body.{n}")[i] for n in ("x", "y", "psi"))
+    place = lambda xb, yb: fishdraw.to_ned(xb, yb, x, y, psi)  # noqa: E731
     return [place(*fishdraw.hull_outline(fish)), place(*fishdraw.tail_chain(fish, theta))]
 
 
@@ -141,16 +157,15 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
     """Top view with the fish drawn every few seconds; manoeuvre distances annotated."""
     fish = fishdraw.run_fish(summary)
     fig, ax = plt.subplots(figsize=(7, 7))
-    ax.plot(*thinned(frame["body.y"], frame["body.x"]), lw=0.8, color="tab:blue", label="track (CG)")
-    times = frame["time"].to_numpy()
-    every = max(1, int(round(len(frame) / 12)))
-    for i in range(0, len(frame), every):
-        hull, tail = _outline_ned(fish, frame.iloc[i])
+    times, x, y = column(frame, "time"), column(frame, "body.x"), column(frame, "body.y")
+    ax.plot(*thinned(y, x), lw=0.8, color="tab:blue", label="track (CG)")
+    every = max(1, int(round(len(times) / 12)))
+    for i in range(0, len(times), every):
+        hull, tail = _outline_ned(fish, frame, i)
         ax.fill(hull[1], hull[0], color="tab:orange", alpha=0.5, lw=0)
         ax.plot(tail[1], tail[0], color="tab:red", lw=1.2)
-        ax.annotate(f"{times[i]:.0f} s", (frame["body.y"].iloc[i], frame["body.x"].iloc[i]), fontsize=7,
-                    xytext=(4, 4), textcoords="offset points")
-    ax.plot(frame["body.y"].iloc[0], frame["body.x"].iloc[0], "go", label="start")
+        ax.annotate(f"{times[i]:.0f} s", (y[i], x[i]), fontsize=7, xytext=(4, 4), textcoords="offset points")
+    ax.plot(y[0], x[0], "go", label="start")
     notes = [f"{label} {summary[key]:.2f} m" for key, label in
              (("advance_m", "advance"), ("transfer_m", "transfer"), ("tactical_diameter_m", "tactical diameter"),
               ("steady_turning_radius_m", "steady radius")) if isinstance(summary.get(key), float)]
@@ -167,7 +182,7 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
 def trajectory_3d(frame, summary: dict, out: Path) -> list[Path]:
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    ax.plot(*thinned(frame["body.y"], frame["body.x"], frame["body.z"]), lw=1.0)
+    ax.plot(*thinned(*(column(frame, f"body.{n}") for n in "yxz")), lw=1.0)
     ax.set(xlabel="east y [m]", ylabel="north x [m]", zlabel="depth z [m]", title="3D trajectory (Figs. 8-9)")
     ax.invert_zaxis()
     return [_save(fig, out / "trajectory_3d.png")]
@@ -175,16 +190,18 @@ def trajectory_3d(frame, summary: dict, out: Path) -> list[Path]:
 
 def tail(frame, summary: dict, out: Path) -> list[Path]:
     """Joint angles, tail-tip lateral displacement and thrust over the last three cycles."""
-    f = float(frame[FREQUENCY].iloc[-1]) if FREQUENCY in frame else 0.0
+    f = float(column(frame, FREQUENCY)[-1]) if FREQUENCY in frame else 0.0
     span = 3.0 / f if f > 0 else 3.0
-    last = frame[frame["time"] >= frame["time"].iloc[-1] - span]
-    joints = [c for c in frame.columns if c.startswith("propulsion.theta_")]
+    t = column(frame, "time")
+    last = t >= t[-1] - span
+    joints = [c for c in frame if c.startswith("propulsion.theta_")]
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     for c in joints:
-        axes[0].plot(last["time"], np.degrees(last[c]), label=c.split(".")[1])
-    axes[1].plot(last["time"], last["propulsion.tip_y"], color="tab:purple")
-    axes[2].plot(last["time"], last["propulsion.X"], color="tab:green", label="instantaneous")
-    axes[2].axhline(last["propulsion.X"].mean(), color="k", ls="--", lw=0.8, label="mean")
+        axes[0].plot(t[last], np.degrees(column(frame, c)[last]), label=c.split(".")[1])
+    axes[1].plot(t[last], column(frame, "propulsion.tip_y")[last], color="tab:purple")
+    thrust = column(frame, "propulsion.X")[last]
+    axes[2].plot(t[last], thrust, color="tab:green", label="instantaneous")
+    axes[2].axhline(thrust.mean(), color="k", ls="--", lw=0.8, label="mean")
     axes[0].set(ylabel="joint angle [deg]", title="Tail over the last three cycles")
     axes[1].set(ylabel="tip lateral y [m]")
     axes[2].set(xlabel="time [s]", ylabel="trailing-edge thrust X [N]")
@@ -199,10 +216,10 @@ def zigzag(frame, summary: dict, out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(9, 4))
     yaw = np.degrees(unwrapped_yaw(frame))
     course = np.degrees(heading(frame))
-    t = frame["time"].to_numpy()
-    ax.plot(*envelope(t, yaw - yaw[0]), lw=0.6, alpha=0.6, label="yaw change")
-    ax.plot(*envelope(t, course - course[0]), lw=1.5, label="heading change (tail-beat mean)")
-    ax.plot(*envelope(t, np.degrees(frame["controller.tail_bias"].to_numpy())), label="tail bias")
+    t = column(frame, "time")
+    draw(ax, t, yaw - yaw[0], "yaw change", lw=0.6, alpha=0.6)
+    draw(ax, t, course - course[0], "heading change (tail-beat mean)", lw=1.5)
+    draw(ax, t, np.degrees(column(frame, "controller.tail_bias")), "tail bias")
     ax.set(xlabel="time [s]", ylabel="angle [deg]", title="20/20 zig-zag: yaw and tail bias (Figs. 24-25)")
     ax.grid(True)
     ax.legend()
@@ -215,10 +232,11 @@ BY_METRICS = {"forward": [surge_speed], "drift": [surge_speed], "turning": [], "
 
 
 def all_figures(run_dir: Path) -> list[Path]:
-    """Every figure for a run directory; returns their paths. Of a run longer than
-    FIGURE_ROWS rows every k-th row is drawn (memory bounded; extremes between them lost)."""
+    """Every figure for a run directory; returns their paths. Only the columns drawn
+    (FIGURE_COLUMNS) are read, and of a run longer than FIGURE_ROWS rows every k-th row
+    (memory bounded; extremes between them lost)."""
     run_dir = Path(run_dir)
-    frame, _ = read_results(run_dir, max_rows=FIGURE_ROWS)
+    frame, _ = read_columns(run_dir, FIGURE_COLUMNS, max_rows=FIGURE_ROWS)
     summary = json.loads((run_dir / "summary.json").read_text())
     figures = list(COMMON)
     for name in summary.get("scenario", {}).get("metrics", []):

@@ -3,7 +3,9 @@
 temporary name and renamed, so a file is never left half-written."""
 from __future__ import annotations
 
+import fnmatch
 import json
+import mmap
 import os
 import platform
 import re
@@ -122,8 +124,18 @@ def write_results(out_dir: Path, table: Mapping[str, Any], units: dict[str, str]
                 part = pyarrow.Table.from_arrays([_arrow_column(table[c][start:start + WRITE_CHUNK]) for c in names],
                                                  names=[f"c{i}" for i in range(len(names))])
                 pyarrow.csv.write_csv(part, out, pyarrow.csv.WriteOptions(include_header=False))
+                for c in names:
+                    _release(table[c])
     atomic_write(path, write)
     return path
+
+
+def _release(values) -> None:
+    """Give back the pages of a memory-mapped column (result_rows' spool) read so far:
+    they are read from its file again when touched, and a long run's write does not hold
+    its whole table in memory."""
+    if isinstance(values, np.memmap) and isinstance(values.base, mmap.mmap) and hasattr(mmap, "MADV_DONTNEED"):
+        values.base.madvise(mmap.MADV_DONTNEED)
 
 
 WRITE_CHUNK = 16384        # rows written to results.csv at a time
@@ -139,51 +151,87 @@ def _arrow_column(values) -> pyarrow.Array:
                                                                        pyarrow.py_buffer(values)])
 
 
-READ_CHUNK = 8192          # rows parsed at a time by read_results
+READ_BLOCK = 1 << 20       # bytes of results.csv parsed at a time by read_columns
+
+
+def read_columns(path: Path, names: tuple[str, ...] | None = None,
+                 max_rows: int | None = None) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """A results.csv as (bare name -> float64 column, name -> unit), streamed by Arrow's
+    CSV reader READ_BLOCK bytes at a time. `names`: only the columns matching these
+    patterns (fnmatch, "body.*"), time always; `max_rows`: every k-th row only, k the
+    smallest that keeps at most max_rows. Memory is the columns kept and a block. UserError
+    naming the file if it is missing, not a results CSV, or its first column is not time."""
+    values, units = _read_table(path, names, max_rows)
+    return dict(zip(units, values)), units
 
 
 def read_results(path: Path, max_rows: int | None = None) -> tuple[pd.DataFrame, dict[str, str]]:
-    """A results.csv as (frame with bare names, name -> unit), every column float64; with
-    `max_rows`, every k-th row only, k the smallest that keeps at most max_rows. The
-    rows are parsed in chunks into one array (the frame's memory, about 8 bytes a value,
-    plus a chunk: pandas' one-piece parse took three times the frame). UserError naming
-    the file if it is missing, not a results CSV, or its first column is not time."""
+    """A results.csv as (frame with bare names, name -> unit), every column float64
+    (read_columns: every k-th row with `max_rows`)."""
     import pandas as pd
+    values, units = _read_table(path, None, max_rows)
+    return pd.DataFrame(values.T, columns=list(units), copy=False), units
+
+
+def _read_table(path: Path, names: tuple[str, ...] | None, max_rows: int | None) -> tuple[np.ndarray, dict[str, str]]:
+    """(the kept columns as the rows of one array, their names -> units) of read_columns."""
+    import pyarrow
+    import pyarrow.csv
     path = Path(path)
     if path.is_dir():
         path = path / "results.csv"
     try:
         with open(path, "rb") as f:
-            rows = sum(block.count(b"\n") for block in iter(lambda: f.read(1 << 20), b"")) - 1
+            header = f.readline().decode().rstrip("\r\n").split(",")
+            if header == [""]:
+                raise UserError(f"{path}: not a results CSV (empty)")
+            rows = sum(block.count(b"\n") for block in iter(lambda: f.read(READ_BLOCK), b""))
+        bare = [_split_header(column) for column in header]
+        if bare[0][0] != "time":
+            raise UserError(f"{path}: the first column must be time [s], got '{header[0]}'")
+        keep = [column for column, (name, _) in zip(header, bare)
+                if name == "time" or names is None or any(fnmatch.fnmatchcase(name, n) for n in names)]
         every = max(1, -(-rows // max_rows)) if max_rows else 1
-        chunks = pd.read_csv(path, dtype=np.float64, chunksize=READ_CHUNK * every)
-        header, values, filled = [], None, 0
-        for chunk in chunks:
-            block = chunk.to_numpy()[::every]              # chunks are multiples of `every` rows long
-            if values is None:
-                header = list(chunk.columns)
-                values = np.empty((max(-(-rows // every), len(block)), len(header)))
-            if filled + len(block) > len(values):          # a last line without its newline
-                values = np.concatenate([values, np.empty((filled + len(block) - len(values), len(header)))])
-            values[filled:filled + len(block)] = block
-            filled += len(block)
+        reader = pyarrow.csv.open_csv(path, read_options=pyarrow.csv.ReadOptions(block_size=READ_BLOCK, use_threads=False),
+                                      convert_options=pyarrow.csv.ConvertOptions(
+                                          include_columns=keep, column_types={c: pyarrow.float64() for c in header}))
+        values = np.empty((len(keep), -(-rows // every)))      # a column a row: each one contiguous
+        seen = filled = 0
+        for batch in reader:
+            first = -seen % every                          # the batch's first row that is a k-th row
+            count = len(range(first, batch.num_rows, every))
+            if filled + count > values.shape[1]:           # a last line without its newline
+                values = np.concatenate([values, np.empty((len(keep), filled + count - values.shape[1]))], axis=1)
+            for i, c in enumerate(keep):
+                values[i, filled:filled + count] = _numpy_column(batch.column(c))[first::every]
+            seen += batch.num_rows
+            filled += count
     except FileNotFoundError:
         raise UserError(f"{path}: no results file") from None
     except IsADirectoryError:
         raise UserError(f"{path}: is a folder, not a results file") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as error:
+    except (pyarrow.ArrowInvalid, UnicodeDecodeError) as error:
         raise UserError(f"{path}: not a results CSV ({' '.join(str(error).split())[:200]})") from None
-    if values is None:
+    if not seen:
         raise UserError(f"{path}: not a results CSV (no rows)")
-    names, units = [], {}
-    for column in header:
-        match = HEADER.match(column)
-        name, unit = (match.group(1), match.group(2)) if match else (column, "1")
-        names.append(name)
-        units[name] = unit
-    if names[0] != "time":
-        raise UserError(f"{path}: the first column must be time [s], got '{header[0]}'")
-    return pd.DataFrame(values[:filled], columns=names, copy=False), units
+    return values[:, :filled], dict(_split_header(column) for column in keep)
+
+
+def _numpy_column(array: pyarrow.Array) -> np.ndarray:
+    """A float64 Arrow array as numpy, null as NaN (from its buffers: to_numpy and
+    fill_null import pandas, 60 MB, to handle nulls)."""
+    validity, data = array.buffers()
+    values = np.frombuffer(data, dtype=np.float64, count=array.offset + len(array))[array.offset:]
+    if not array.null_count:
+        return values
+    bits = np.unpackbits(np.frombuffer(validity, dtype=np.uint8), count=array.offset + len(array), bitorder="little")
+    return np.where(bits[array.offset:].astype(bool), values, np.nan)
+
+
+def _split_header(column: str) -> tuple[str, str]:
+    """'name [unit]' as (name, unit); a header without a unit is of unit 1."""
+    match = HEADER.match(column)
+    return (match.group(1), match.group(2)) if match else (column, "1")
 
 
 def write_summary(out_dir: Path, summary: dict) -> Path:

@@ -77,6 +77,7 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
         **base,
     }
     summary.update(compute(result.columns, scenario.metrics) if result.status == "ok" else {})
+    result.discard()                             # the rows' memory before the figures read results.csv
     try:
         write_summary(out_dir, summary)
         if plots and summary["status"] == "ok":

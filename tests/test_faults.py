@@ -82,8 +82,7 @@ def test_sigkill_mid_run_leaves_nothing_in_the_temporary_folder_and_the_fmus_unp
         out = tmp_path / f"run{attempt}"
         child = start("run", "forward", "--stop-time", "3000", "--fmu-dir", str(fmu_dir), "--no-plots", "--quiet",
                       "--out", str(out), env=env)
-        wait_for(out / ".lock")
-        time.sleep(3.0)
+        wait_for(out / f".rows.{child.pid}" / "0000.f64")           # its first rows are on disk
         child.kill()
         child.communicate(timeout=60)
         assert child.returncode == -signal.SIGKILL
@@ -236,6 +235,26 @@ def test_render_video_into_a_new_folder_writes_the_video_whole(fmu_dir, tmp_path
     assert sorted(p.name for p in target.parent.iterdir()) == ["f.mp4", "f.mp4.truth.json"]
     code, err = run("render-video", str(run_dir), "--out", str(tmp_path / "g.mp4"), "--scale", "inf")
     assert code == 2 and "--fps and --scale must be positive finite numbers" in err
+
+
+def test_figures_read_only_the_columns_they_draw_without_pandas(tmp_path):
+    """The 3600 s run peaked at 429 MB with its figures (benchmarks/memory.py): every column
+    read into a pandas frame (60 MB of pandas, whose import Arrow's to_numpy also makes
+    for a column with nulls), and a wrapped yaw drawn stroke by stroke."""
+    from orchestrator.rundir import read_columns, read_results, write_results
+    n = 5000
+    table = {"time": np.arange(n) * 0.05, "body.x": np.sin(np.arange(n)), "current.current_north": np.ones(n),
+             "propulsion.theta_1": np.where(np.arange(n) % 7 == 3, np.nan, 0.5), "propulsion.tip_x": np.zeros(n)}
+    write_results(tmp_path, table, {"time": "s"})
+    columns, units = read_columns(tmp_path, ("body.*", "propulsion.theta_*"))
+    assert list(columns) == list(units) == ["time", "body.x", "propulsion.theta_1"]
+    whole, _ = read_results(tmp_path)
+    for name, values in columns.items():
+        assert np.array_equal(values, whole[name].to_numpy(), equal_nan=True)
+    assert np.isnan(columns["propulsion.theta_1"]).sum() == len(range(3, n, 7))
+    code = ("import sys; from orchestrator.rundir import read_columns; from orchestrator import plots; "
+            f"read_columns({str(tmp_path)!r}, plots.FIGURE_COLUMNS); print('pandas' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
 
 
 def test_long_results_are_read_for_figures_every_kth_row(tmp_path):

@@ -40,34 +40,48 @@ def test_plotted_data_are_the_results_columns(run_scenario, monkeypatch):
     monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append((path.name, fig)) or path)
     plots.histories(frame, summary, out)
     plots.errors(frame, summary, out)
-    lines = {name: {line.get_label(): line for line in fig.axes[0].lines} for name, fig in figures}
+    drawn = {name: {**{line.get_label(): line for line in fig.axes[0].lines},
+                    **{band.get_label(): band for band in fig.axes[0].collections}} for name, fig in figures}
     time = frame["time"].to_numpy()
 
-    def drawn_from(line, values) -> None:
-        """The line's points are samples of `values` at their times, its extremes included."""
-        rows = np.searchsorted(time, line.get_xdata())
-        assert np.allclose(time[rows], line.get_xdata()) and np.allclose(line.get_ydata(), values[rows])
-        assert line.get_ydata().max() == values.max() and line.get_ydata().min() == values.min()
+    def drawn_from(artist, values) -> None:
+        """A line's points are samples of `values` at their times; a band's edges are the
+        lowest and highest of `values` between its times; either way its extremes are the
+        values' own."""
+        if hasattr(artist, "get_xdata"):
+            x, y = artist.get_xdata(), artist.get_ydata()
+            rows = np.searchsorted(time, x)
+            assert np.allclose(time[rows], x) and np.allclose(y, values[rows])
+        else:
+            outline = artist.get_paths()[0].vertices
+            edge_t, low, high = plots.band(time, values)
+            assert np.allclose(np.sort(outline[:, 1]).min(), low.min()) and np.allclose(outline[:, 1].max(), high.max())
+            assert set(np.round(outline[:, 0], 9)) >= set(np.round(edge_t, 9))
+            y = outline[:, 1]
+        assert y.max() == values.max() and y.min() == values.min()
 
-    drawn_from(lines["position.png"]["north x"], frame["body.x"].to_numpy())
-    drawn_from(lines["attitude.png"]["roll phi"], np.degrees(frame["body.phi"].to_numpy()))
-    drawn_from(lines["velocity_angular.png"]["yaw rate r"], np.degrees(frame["body.r"].to_numpy()))
-    drawn_from(lines["body_forces.png"]["Y (tail + controller)"],
+    drawn_from(drawn["position.png"]["north x"], frame["body.x"].to_numpy())
+    drawn_from(drawn["attitude.png"]["roll phi"], np.degrees(frame["body.phi"].to_numpy()))
+    drawn_from(drawn["velocity_angular.png"]["yaw rate r"], np.degrees(frame["body.r"].to_numpy()))
+    drawn_from(drawn["body_forces.png"]["Y (tail + controller)"],
                frame["propulsion.Y"].to_numpy() + frame["controller.Y"].to_numpy())
-    drawn_from(lines["position_error.png"]["east y"], frame["controller.e_y"].to_numpy())
+    drawn_from(drawn["position_error.png"]["east y"], frame["controller.e_y"].to_numpy())
 
 
 def test_a_long_history_is_drawn_as_its_band_and_a_short_one_as_it_is():
     t = np.arange(0.0, 3600.0, 0.01)
     y = np.sin(2 * np.pi * 1.0 * t) * (1.0 + t / 3600.0)            # 1 Hz, amplitude 1 -> 2
-    drawn_t, drawn_y = plots.envelope(t, y)
-    assert len(drawn_y) == 2 * plots.POINTS and np.all(np.diff(drawn_t) >= 0)
+    edge_t, low, high = plots.band(t, y)
     size = -(-len(t) // plots.POINTS)
-    bands = [(y[i:i + size].min(), y[i:i + size].max()) for i in range(0, len(t), size)]
-    assert np.allclose(sorted(drawn_y.reshape(-1, 2).min(axis=1)), sorted(low for low, _ in bands))
-    assert np.allclose(sorted(drawn_y.reshape(-1, 2).max(axis=1)), sorted(high for _, high in bands))
-    short_t, short_y = plots.envelope(t[:3000], y[:3000])
-    assert np.array_equal(short_t, t[:3000]) and np.array_equal(short_y, y[:3000])
+    assert len(edge_t) <= plots.POINTS and np.array_equal(edge_t, t[::size])
+    assert np.array_equal(low, [y[i:i + size].min() for i in range(0, len(t), size)])
+    assert np.array_equal(high, [y[i:i + size].max() for i in range(0, len(t), size)])
+    assert plots.band(t[:3000], y[:3000]) is None
+    fig, ax = plots.plt.subplots()
+    plots.draw(ax, t[:3000], y[:3000], "short")
+    plots.draw(ax, t, y, "long")
+    assert np.array_equal(ax.lines[0].get_ydata(), y[:3000]) and ax.collections[0].get_label() == "long"
+    plots.plt.close(fig)
 
 
 @pytest.mark.parametrize("view, fmt", [("top", "gif"), ("3d", "mp4")])
