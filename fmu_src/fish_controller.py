@@ -2,30 +2,33 @@
 from __future__ import annotations
 
 from robofish.body import body_model
-from robofish.controller import Controller, ControllerSettings, initial_outputs
-from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, MODE_DESCRIPTION
+from robofish.controller import Controller, ControllerSettings, initial_outputs, parse_waypoints
+from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, MODE_DESCRIPTION, WAYPOINTS_DESCRIPTION
 from robofish.parameters import Fish, Water
 from robofish_fmi import FishFmu
 
 INPUTS = tuple(n for n, _, _ in CONTROLLER_INPUTS)  # eta, nu, frequency, undulation angle, bias, eta_ref
 
 class FishController(FishFmu):
-    """Open loop, turning circle, 20/20 zig-zag, heading hold and 6-DOF tracking."""
+    """Open loop, turning circle, 20/20 zig-zag, heading hold, 6-DOF tracking and waypoint
+    following."""
 
-    description = "RoboFish controller: open loop, turn, zig-zag, heading hold, 6-DOF PID tracking of eta"
+    description = ("RoboFish controller: open loop, turn, zig-zag, heading hold, 6-DOF PID tracking of eta, "
+                   "ILOS waypoint following with the tail")
 
     STATE = ("law.state", "law.ring")      # what stepping changes (robofish_fmi: FMU state)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.integer_parameter("mode", 0, MODE_DESCRIPTION)
+        self.string_parameter("waypoints", "", WAYPOINTS_DESCRIPTION)
         self.declare(CONTROLLER_INPUTS, CONTROLLER_OUTPUTS)
 
     def setup(self):
         self.check_gait_commands()
         self.law = Controller(int(self.mode), self.record(ControllerSettings),
-                              body_model(self.record(Fish), self.record(Water)))
-        self.publish(initial_outputs(self.frequency, self.undulation_angle, self.psi))
+                              body_model(self.record(Fish), self.record(Water)), parse_waypoints(self.waypoints))
+        self.publish(initial_outputs(self.frequency, self.undulation_angle, self.psi, self.law.waypoints))
 
     def advance(self, current_time, step_size):
         self.publish(self.law.step(current_time, step_size, self.values(INPUTS)).tolist())

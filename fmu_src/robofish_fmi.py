@@ -91,6 +91,12 @@ class FishFmu(Fmi2Slave):
         self.register_variable(Integer(name, causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed, description=description))
 
+    def string_parameter(self, name: str, start: str, description: str) -> None:
+        """A fixed String parameter."""
+        setattr(self, name, start)
+        self.register_variable(String(name, causality=Fmi2Causality.parameter,
+                                      variability=Fmi2Variability.fixed, description=description))
+
     def record(self, cls: type) -> Any:
         """The parameter record of type `cls` built from the current parameter values."""
         return unflatten(cls, {name: getattr(self, name) for name, _, _ in flatten(cls())})

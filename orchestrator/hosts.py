@@ -84,7 +84,9 @@ def _frame(times, rows, names) -> pd.DataFrame:
 
 def fmpy_parameter_set(ssp: Path):
     """The SSP's parameter set "default" as fmpy.ssp takes it: simulate_ssp does not
-    apply an SSD's parameter bindings itself, and wants "instance.variable" names."""
+    apply an SSD's parameter bindings itself, and wants "instance.variable" names. It
+    sets no String (Real, Integer and Boolean only): a String parameter (the controller's
+    waypoints) keeps its FMU's start value."""
     from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 
     merged = ParameterSet(name="default")
@@ -92,7 +94,7 @@ def fmpy_parameter_set(ssp: Path):
         for binding in component.parameterBindings:
             for values in binding.parameterValues:
                 if values.name == "default":
-                    for p in values.parameters:
+                    for p in (p for p in values.parameters if p.type != "String"):
                         merged.parameters.append(Parameter(name=f"{component.name}.{p.name}", type=p.type,
                                                            value=p.value, unit=p.unit))
     return merged

@@ -285,6 +285,12 @@ def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Va
                 raise UserError(f"{value.origin}: {full} is an {var.causality}, it cannot be set")
             if full in driven:
                 raise UserError(f"{value.origin}: {full} is driven by {driven[full]}, it cannot be set")
+            if (var.type == "String") != isinstance(value.value, str):
+                raise UserError(f"{value.origin}: {full} is a {var.type}, got {value.value!r}")
+            if var.type == "String":
+                resolved[inst.name][var.name] = value.value
+                origins[inst.name][var.name] = value.origin
+                continue
             number = convert(f"{value.origin}: {full}", value.value, value.unit, var.unit)
             if var.type == "Integer":
                 if number != int(number):
@@ -436,6 +442,9 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
                                    list(reals.values()) + list(first.values()))
             if ints:
                 inst.slave.setInteger([inst.variables[n].valueReference for n in ints], [int(v) for v in ints.values()])
+            texts = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "String"}
+            if texts:
+                inst.slave.setString([inst.variables[n].valueReference for n in texts], list(texts.values()))
             _initialise(inst, origins[inst.name])
         plan = [_StepPlan(inst, inst.in_vrs + scheduled_vrs[inst.name], signal, base) for inst in instance_list]
         for step in plan:                       # the initial outputs, into signal

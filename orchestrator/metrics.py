@@ -161,8 +161,28 @@ def trajectory(frame: Table) -> dict:
             "max_position_error_m": float(distance.max())}
 
 
+def path(frame: Table) -> dict:
+    """Waypoint following (controller mode 5): the cross-track error's RMS and largest [m]
+    from the first waypoint passed until the last (the approach from the start excluded),
+    the waypoints reached within the acceptance radius, their number, and the time the
+    path took [s] (None if the run ended before its last waypoint)."""
+    t, target = column(frame, "time"), column(frame, "controller.path_target")
+    total = int(column(frame, "controller.path_waypoints")[-1])
+    if total == 0:
+        raise ValueError("the run follows no path: controller.mode is not 5 or it has no waypoints")
+    done = np.flatnonzero(target > total)
+    end = int(done[0]) if len(done) else len(t)
+    on_path = (target >= 2) & (np.arange(len(t)) < end)
+    error = column(frame, "controller.path_cross_track")[on_path]
+    return {"cross_track_error_rms_m": float(np.sqrt(np.mean(error ** 2))) if len(error) else None,
+            "cross_track_error_max_m": float(np.abs(error).max()) if len(error) else None,
+            "waypoints_reached": int(column(frame, "controller.path_reached")[-1]),
+            "waypoints_total": total,
+            "path_time_s": float(t[end] - t[0]) if len(done) else None}
+
+
 METRIC_FUNCTIONS = {"forward": forward, "drift": drift, "turning": turning, "zigzag": zigzag,
-                    "trajectory": trajectory}
+                    "trajectory": trajectory, "path": path}
 
 
 def compute(frame: Table, names) -> dict:

@@ -27,7 +27,7 @@ from scipy.integrate import solve_ivp
 
 from robofish import interface
 from robofish.body import body_model, initial_state, mass_inverse, normalize, relative_velocity
-from robofish.controller import Controller, ControllerSettings, initial_outputs
+from robofish.controller import Controller, ControllerSettings, initial_outputs, parse_waypoints
 from robofish.current import gauss_markov_step
 from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water, flatten, unflatten
 from robofish.propulsor import propulsor, turning_force
@@ -48,6 +48,7 @@ OUTPUTS = {"FishBody": interface.BODY_OUTPUTS, "FishPropulsion": interface.PROPU
            "FishController": interface.CONTROLLER_OUTPUTS, "FishCurrent": interface.CURRENT_OUTPUTS}
 INTEGERS = {"FishController": [("mode", 0, interface.MODE_DESCRIPTION)],
             "FishCurrent": [("gm_seed", 0, interface.SEED_DESCRIPTION)]}
+STRINGS = {"FishController": [("waypoints", "", interface.WAYPOINTS_DESCRIPTION)]}
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ class Variable:
     causality: str
     type: str
     unit: str | None
-    start: float | None
+    start: float | str | None
     valueReference: int = 0
     min: float | None = None
     max: float | None = None
@@ -76,6 +77,7 @@ def interface_variables(kind: str) -> dict[str, Variable]:
         rows += [Variable(n, "parameter", "Real", m["unit"], v) for n, v, m in flatten(cls())]
     rows += [Variable(n, "parameter", "Real", _unit(d), s) for n, s, d in interface.EXTRA_PARAMETERS[kind]]
     rows += [Variable(n, "parameter", "Integer", "1", s) for n, s, d in INTEGERS.get(kind, [])]
+    rows += [Variable(n, "parameter", "String", None, s) for n, s, d in STRINGS.get(kind, [])]
     rows += [Variable(n, "input", "Real", _unit(d), s) for n, s, d in INPUTS[kind]]
     rows += [Variable(n, "output", "Real", _unit(d), None) for n, d in OUTPUTS[kind]]
     ranges = parameter_ranges(kind)
@@ -139,7 +141,8 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
         prop = propulsor(unflatten(Fish, p_prop), unflatten(Water, p_prop), unflatten(Servo, p_prop),
                          unflatten(Gait, p_prop), unflatten(Thrust, p_prop))
         law = Controller(int(p_ctrl["mode"]), unflatten(ControllerSettings, p_ctrl),
-                         body_model(unflatten(Fish, p_ctrl), unflatten(Water, p_ctrl)))
+                         body_model(unflatten(Fish, p_ctrl), unflatten(Water, p_ctrl)),
+                         parse_waypoints(p_ctrl["waypoints"]))
         current = unflatten(Current, p_cur)
         init = unflatten(InitialState, p_body)
     except ValueError as error:
@@ -172,7 +175,7 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     units = {"time": "s", **{f"{c.name}.{n}": _unit(d) or "1" for c in system.components
                              for n, d in OUTPUTS[c.fmu]}}
     cur_out = interface.current_outputs(current, speed_now)
-    ctrl_out = initial_outputs(p_ctrl["frequency"], p_ctrl["undulation_angle"], init.psi_0)
+    ctrl_out = initial_outputs(p_ctrl["frequency"], p_ctrl["undulation_angle"], init.psi_0, law.waypoints)
     commands = (p_ctrl["frequency"], p_ctrl["undulation_angle"], p_ctrl["bias"], np.zeros(6))
 
     def row(y: np.ndarray) -> list[float]:

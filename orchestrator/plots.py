@@ -44,7 +44,8 @@ def _save(fig, path: Path) -> Path:
 POINTS = 2000       # buckets of a drawn time history (a figure is 900 px wide)
 FIGURE_ROWS = 200_000   # rows of results.csv the figures read at most (every k-th beyond): 8 bytes a value
 FIGURE_COLUMNS = ("body.*", "propulsion.[XYZKMN]", "controller.[XYZKMN]", "propulsion.theta_*", "propulsion.tip_y",
-                  "controller.e_*", "controller.tail_bias", "controller.heading", FREQUENCY)   # what they draw
+                  "controller.e_*", "controller.tail_bias", "controller.heading", "controller.path_*",
+                  FREQUENCY)   # what they draw
 
 
 def band(t: np.ndarray, y: np.ndarray, buckets: int = POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -226,9 +227,48 @@ def zigzag(frame, summary: dict, out: Path) -> list[Path]:
     return [_save(fig, out / "zigzag.png")]
 
 
+def path(frame, summary: dict, out: Path) -> list[Path]:
+    """Waypoint following: the waypoints, the legs between them and the track in a top view
+    with the current's direction, and the cross-track error over time."""
+    from robofish.controller import parse_waypoints
+    waypoints = parse_waypoints(str(summary.get("parameters", {}).get("controller.waypoints", "")))
+    fig, (top, error) = plt.subplots(2, 1, figsize=(8, 10), gridspec_kw={"height_ratios": [3, 1]})
+    x, y = column(frame, "body.x"), column(frame, "body.y")
+    legs_x, legs_y = np.concatenate([[x[0]], waypoints[:, 0]]), np.concatenate([[y[0]], waypoints[:, 1]])
+    top.plot(legs_y, legs_x, "--", color="tab:grey", lw=1.0, label="path")
+    top.plot(*thinned(y, x), color="tab:blue", lw=1.0, label="track (CG)")
+    top.plot(waypoints[:, 1], waypoints[:, 0], "o", color="tab:red", label="waypoints")
+    for i, (north, east) in enumerate(waypoints[:, :2], start=1):
+        top.annotate(str(i), (east, north), xytext=(5, 5), textcoords="offset points", fontsize=8)
+    top.plot(y[0], x[0], "go", label="start")
+    current = summary.get("parameters", {})
+    speed = float(current.get("current.current_speed", 0.0))
+    if speed > 0.0:
+        direction = float(current.get("current.current_direction", math.pi / 2))
+        top.annotate(f"current {speed:.2f} m/s", xy=(0.85 + 0.08 * math.sin(direction), 0.1 + 0.08 * math.cos(direction)),
+                     xytext=(0.85, 0.1), xycoords="axes fraction", textcoords="axes fraction", ha="center",
+                     fontsize=8, arrowprops=dict(arrowstyle="->"))
+    notes = [f"{label} {summary[key]:.2f} {unit}" for key, label, unit in
+             (("cross_track_error_rms_m", "cross-track RMS", "m"), ("cross_track_error_max_m", "max", "m"),
+              ("path_time_s", "path time", "s")) if isinstance(summary.get(key), float)]
+    if "waypoints_reached" in summary:
+        notes.append(f"reached {summary['waypoints_reached']} of {summary.get('waypoints_total')}")
+    top.text(0.02, 0.02, "\n".join(notes), transform=top.transAxes, fontsize=9, bbox=dict(facecolor="white", alpha=0.8))
+    top.set(xlabel="east y [m]", ylabel="north x [m]", title="Waypoint following with the tail")
+    top.set_aspect("equal", adjustable="datalim")
+    top.grid(True)
+    top.legend(loc="upper right", fontsize=8)
+    t = column(frame, "time")
+    on_path = column(frame, "controller.path_target") <= len(waypoints)
+    draw(error, t[on_path], column(frame, "controller.path_cross_track")[on_path], "cross-track error", lw=0.9)
+    error.set(xlabel="time [s]", ylabel="cross-track error [m]", title="Cross-track error (positive: starboard of the leg)")
+    error.grid(True)
+    return [_save(fig, out / "path.png")]
+
+
 COMMON = [histories, track, trajectory_3d, tail]
 BY_METRICS = {"forward": [surge_speed], "drift": [surge_speed], "turning": [], "zigzag": [zigzag],
-              "trajectory": [errors]}
+              "trajectory": [errors], "path": [path]}
 
 
 def all_figures(run_dir: Path) -> list[Path]:

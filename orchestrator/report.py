@@ -12,7 +12,7 @@ from .rundir import atomic_write
 
 UNITS = (("_m_s", "m/s"), ("_deg", "deg"), ("_hz", "Hz"), ("_mb", "MB"), ("_s", "s"), ("_m", "m"))
 FIGURES = ("position", "attitude", "velocity_linear", "velocity_angular", "position_error", "attitude_error",
-           "body_forces", "body_moments", "surge_speed", "zigzag", "track", "trajectory_3d", "tail")
+           "body_forces", "body_moments", "surge_speed", "zigzag", "path", "track", "trajectory_3d", "tail")
 
 
 def unit_of(key: str) -> str:

@@ -9,6 +9,7 @@
     # controller.zigzag_threshold [deg] = 20
     # linear = controller.psi_ref
     # metrics = zigzag
+    # waypoints = survey.csv
     time [s],controller.frequency [Hz],controller.undulation_angle [deg]
     0,1.0,42
 
@@ -18,6 +19,8 @@ every instance that has it), optionally with a [unit]; `step.INSTANCE` is that F
 communication step [s]. Columns are `time` plus `instance.variable [unit]`; rows are
 breakpoints, held until the next row (zero-order hold) unless the column is listed
 in `linear`. Names and units are checked against the FMUs when the run starts.
+`waypoints` names the waypoint file of the path mode (orchestrator.waypoints),
+relative to the scenario.
 """
 from __future__ import annotations
 
@@ -37,9 +40,10 @@ from .errors import UserError, suggest
 from .units import split_name_unit
 
 SETTING = re.compile(r"^#\s*([A-Za-z_*][\w.*]*)\s*(\[[^\]]*\])?\s*=\s*(.*?)\s*$")
-KEYS = ("description", "stop_time", "output_interval", "coupling", "linear", "metrics", "samples", "seed")
+KEYS = ("description", "stop_time", "output_interval", "coupling", "linear", "metrics", "samples", "seed",
+        "waypoints")
 COUPLINGS = ("gauss-seidel", "jacobi")
-METRICS = ("forward", "drift", "turning", "zigzag", "trajectory")
+METRICS = ("forward", "drift", "turning", "zigzag", "trajectory", "path")
 DEFAULT_STOP_TIME = 60.0
 DEFAULT_OUTPUT_INTERVAL = 0.05
 
@@ -50,8 +54,9 @@ class ScenarioError(UserError):
 
 @dataclass(frozen=True)
 class Value:
-    """A number as the user wrote it, with its unit and where it came from."""
-    value: float
+    """A number (or a String parameter's text) as the user wrote it, with its unit and
+    where it came from."""
+    value: float | str
     unit: str | None
     origin: str           # "file:line" or "--set"
 
@@ -152,6 +157,12 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
         if text not in COUPLINGS:
             raise ScenarioError(f"{where}: coupling must be one of {', '.join(COUPLINGS)}, got '{text}'")
         scenario.coupling = text
+    elif key == "waypoints":                     # the path of controller mode 5 (orchestrator.waypoints)
+        from .waypoints import waypoints_parameter
+        try:
+            scenario.parameters["*.waypoints"] = Value(waypoints_parameter(scenario.path.parent / text), None, where)
+        except UserError as error:
+            raise ScenarioError(f"{where}: waypoints: {error}") from None
     elif key == "metrics":
         names = tuple(text.replace(",", " ").split())
         for m in names:

@@ -41,6 +41,7 @@ BASE_UNITS = {
     "1/s": {"s": -1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "m2/s": {"m": 2, "s": -1},
     "rad/s": {"rad": 1, "s": -1}, "kg/m3": {"kg": 1, "m": -3}, "N": {"kg": 1, "m": 1, "s": -2},
     "N m": {"kg": 1, "m": 2, "s": -2}, "kg": {"kg": 1}, "kg m": {"kg": 1, "m": 1}, "kg m2": {"kg": 1, "m": 2},
+    "1/m": {"m": -1}, "1/(m s)": {"m": -1, "s": -1},
 }
 _FIXED_DATE = (2020, 1, 1, 0, 0, 0)     # zip entry time: the same inputs give the same archive
 
@@ -81,7 +82,8 @@ def _component(elements: ElementTree.Element, comp: Component, md, step: float, 
         if var.causality == "parameter":
             parameter = _sub(parameters, "ssv:Parameter", name=var.name)
             start = overrides.pop(f"{comp.name}.{var.name}", var.start)
-            value = repr(float(start)) if var.type == "Real" else str(int(start))
+            value = repr(float(start)) if var.type == "Real" else str(start or "") if var.type == "String" \
+                else str(int(start))
             _sub(parameter, f"ssv:{var.type}", value=value, unit=var.unit if var.type == "Real" else None)
     _sub(_osp_annotation(node), "osp:StepSizeHint", value=repr(step))
 

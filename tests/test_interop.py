@@ -47,9 +47,10 @@ def test_build_writes_a_valid_ssp_with_the_orchestrators_wiring(fmu_dir):
         assert f'<osp:StepSizeHint value="{COMMUNICATION_STEPS[kind]!r}"' in text.split(
             f'name="{component.name}"', 1)[1].split("</ssd:Component>", 1)[0]
         md = read_model_description(str(fmu_dir / f"{kind}.fmu"))
-        starts = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+        typed = lambda value, kind: value or "" if kind == "String" else float(value)  # noqa: E731
+        starts = {v.name: typed(v.start, v.type) for v in md.modelVariables if v.causality == "parameter"}
         (values,) = component.parameterBindings[0].parameterValues
-        assert {p.name: float(p.value) for p in values.parameters} == starts
+        assert {p.name: typed(p.value, p.type) for p in values.parameters} == starts
 
 
 def test_ssp_parameter_overrides_and_unknown_names(fmu_dir, tmp_path):

@@ -21,6 +21,26 @@ frequency by several degrees, which is no change of course.
   moment (m_A2 - m_A1) u_r v_r is a negative yaw stiffness that a slow loop cannot hold.
   The paper's trajectory test runs "without knowledge of the current but with an
   estimation of the restoring parameters": the current is left to the integrator.
+- 5 path: follows the straight legs through a list of waypoints (`parse_waypoints`),
+  the first leg from where the fish is at its first sample, with the tail alone: the
+  integral line-of-sight (ILOS) guidance of Borhaug, Pavlov & Pettersen (2008), as in
+  Fossen (2021) section 12.4.2, gives the desired heading
+      psi_d = pi_p - atan((y_e + kappa y_int) / Delta),
+      d/dt y_int = Delta y_e / (Delta^2 + (y_e + kappa y_int)^2),
+  pi_p the leg's direction, y_e the cross-track error (positive to starboard of the
+  leg), Delta the look-ahead distance; the integral makes up the crab angle a side
+  current needs. The crab angle measured (the sideslip atan2(v, u) of the ground
+  velocity averaged over a tail beat) is also taken off psi_d (Fossen 2021 eq. 12.106,
+  the LOS with crab-angle compensation): the integral then only trims what is left, and
+  does not have to be rebuilt on every leg. The heading hold of mode 3 turns psi_d into the bias. The target
+  waypoint is reached when the fish is within the acceptance radius of it (circle of
+  acceptance), missed when it has passed it along the leg; either way the next leg
+  starts and the integral restarts. Where a waypoint names a speed, the tail-beat frequency is its
+  feed-forward speed / stride plus a PI loop on the surge velocity averaged over a
+  tail beat (a first-order filter of time constant 1/frequency); else the frequency
+  input passes through. After the last waypoint the tail stops (frequency 0, no bias).
+  The tail beats in the body's x-y plane: the law has no depth actuator, and a
+  waypoint's depth is not followed.
 Angles in rad, yaw error wrapped to [-pi, pi); yaw is unwrapped internally.
 """
 from __future__ import annotations
@@ -37,7 +57,8 @@ from .parameters import Checked, spec
 from .restoring import restoring_force
 
 MAX_HEADING_WINDOW = 10.0     # s: the longest yaw average (a 0.1 Hz tail beat)
-MODES = {0: "open loop", 1: "turn", 2: "zig-zag", 3: "heading hold", 4: "track"}
+MODES = {0: "open loop", 1: "turn", 2: "zig-zag", 3: "heading hold", 4: "track", 5: "path"}
+WAYPOINT_FIELDS = ("north", "east", "depth", "speed")     # a waypoint's numbers [m, m, m, m/s]
 
 
 @dataclass(frozen=True)
@@ -61,38 +82,73 @@ class ControllerSettings(Checked):
                                            lo=0.0)
     track_integral_limit: float = spec(5.0, "N", "track: largest integral force (N) or moment (N m) per DOF",
                                        lo=0.0)
+    path_lookahead: float = spec(1.5, "m", "path: look-ahead distance Delta of the line-of-sight guidance "
+                                 "(about three lengths of the fish)", lo=0.0)
+    path_kappa: float = spec(0.3, "1", "path: integral gain kappa of the ILOS guidance (0: plain LOS)", lo=0.0,
+                             lo_open=False)
+    path_crab_gain: float = spec(1.0, "1", "path: share of the measured crab angle (the sideslip of the ground "
+                                 "velocity) taken off the desired heading (0: the integral alone)", lo=0.0,
+                                 hi=1.0, lo_open=False, hi_open=False)
+    path_acceptance_radius: float = spec(1.0, "m", "path: a waypoint is passed when the distance left along "
+                                         "its leg is below this, reached when the fish is within it", lo=0.0)
+    path_stride: float = spec(0.336, "m", "path: distance swum per tail beat, the speed's feed-forward "
+                              "frequency = speed / stride (0.336 m: the forward run at 1 Hz, 42 deg)", lo=0.0)
+    path_speed_kp: float = spec(2.0, "1/m", "path: tail-beat frequency [Hz] per m/s of surge speed error",
+                                lo=0.0, lo_open=False)
+    path_speed_ki: float = spec(0.5, "1/(m s)", "path: tail-beat frequency [Hz] per m of integrated speed "
+                                "error", lo=0.0, lo_open=False)
+    path_max_frequency: float = spec(2.5, "Hz", "path: highest tail-beat frequency the speed loop commands",
+                                     lo=0.0, hi=10.0, hi_open=False)
 
 
 # Controller state (Controller.state): the unwrapped yaw, the yaw samples' compensated
 # sum, the ring buffer's start and count, the previous heading, the heading hold's
-# integral, the zig-zag's start yaw and sign, whether the manoeuvre started, and the
-# tracking integral Ki int e (6).
+# integral, the zig-zag's start yaw and sign, whether the manoeuvre started, the
+# tracking integral Ki int e (6); then the path's target waypoint (0-based), waypoints
+# reached, ILOS integral y_int, start position x, y, the leg's direction, the filtered
+# surge and sway velocities, the speed loop's integral and the last frequency commanded.
 YAW, TOTAL, TOTAL_ERROR, RING_START, RING_COUNT, PREVIOUS, HEADING_INTEGRAL, YAW_START, SIGN, STARTED = range(10)
 INTEGRAL = slice(10, 16)
-STATE_SIZE = 16
-N_LAW_CONSTANTS = 9      # mode and the settings of modes 1-3, then the track constants
-OUTPUT_SIZE = 16         # tail frequency, undulation angle, bias, tau (6), error (6), heading
+TARGET, REACHED, Y_INT, START_X, START_Y, LEG_DIRECTION, SURGE_MEAN, SWAY_MEAN, SPEED_INTEGRAL, COMMANDED = \
+    range(16, 26)
+STATE_SIZE = 26
+N_LAW_CONSTANTS = 9      # mode and the settings of modes 1-3, then the track constants (22), then the path's (8)
+PATH_CONSTANTS = N_LAW_CONSTANTS + 22
+OUTPUT_SIZE = 20         # tail frequency, undulation angle, bias, tau (6), error (6), heading, path (4)
 
 
 class Controller:
     """Sampled controller; `step` is called once per controller step."""
 
-    def __init__(self, mode: int, settings: ControllerSettings, model: BodyModel) -> None:
+    def __init__(self, mode: int, settings: ControllerSettings, model: BodyModel,
+                 waypoints: np.ndarray | None = None) -> None:
+        """`waypoints`: rows of WAYPOINT_FIELDS [SI], NaN where not given (mode 5)."""
         if mode not in MODES:
             raise ValueError(f"parameter mode must be one of {sorted(MODES)} "
                              f"({', '.join(f'{k} {v}' for k, v in MODES.items())}), got {mode}")
+        path = np.zeros((0, len(WAYPOINT_FIELDS))) if waypoints is None else np.asarray(waypoints, dtype=float)
+        if mode == 5 and not len(path):
+            raise ValueError("parameter waypoints must list at least one waypoint in mode 5 (path)")
         self.mode = mode
+        self.path = np.ascontiguousarray(path.ravel() if mode == 5 else np.zeros(0))   # only mode 5 follows one
         s = settings
         w = np.repeat([s.track_bandwidth, s.track_attitude_bandwidth], 3)
         kp, kd, ki = 3.0 * model.m_total * w * w, 3.0 * model.m_total * w, model.m_total * w ** 3
         self.constants = np.concatenate((
             [mode, s.maneuver_start_time, s.turn_bias, s.zigzag_bias, s.zigzag_threshold, s.heading_kp,
              s.heading_ki, s.heading_kd, s.bias_limit],
-            kp, ki, kd, [s.track_integral_limit, model.weight, model.buoyancy, model.fish.cb_height]))
+            kp, ki, kd, [s.track_integral_limit, model.weight, model.buoyancy, model.fish.cb_height],
+            [s.path_lookahead, s.path_kappa, s.path_acceptance_radius, s.path_crab_gain, s.path_stride,
+             s.path_speed_kp, s.path_speed_ki, s.path_max_frequency]))
         self.state = np.zeros(STATE_SIZE)
         self.state[SIGN] = 1.0
         self.ring = np.zeros(64)         # the yaw samples of the heading average, grown by `step`
         self.outputs = np.empty(OUTPUT_SIZE)
+
+    @property
+    def waypoints(self) -> int:
+        """The number of waypoints the law follows (0 outside mode 5)."""
+        return self.path.size // len(WAYPOINT_FIELDS)
 
     @property
     def integral(self) -> np.ndarray:
@@ -108,14 +164,44 @@ class Controller:
             check_euler_attitude(float(inputs[4]))
         if self.state[RING_COUNT] >= self.ring.size:        # no room for the sample this step adds
             self.ring = _regrown(self.ring, self.state, 2 * self.ring.size)
-        control_step(self.state, self.ring, inputs, t, dt, self.constants, self.outputs)
+        control_step(self.state, self.ring, self.path, inputs, t, dt, self.constants, self.outputs)
         return self.outputs
 
 
-def initial_outputs(frequency: float, undulation_angle: float, psi: float) -> list[float]:
+def initial_outputs(frequency: float, undulation_angle: float, psi: float, waypoints: int = 0) -> list[float]:
     """CONTROLLER_OUTPUTS before the first sample: the commanded gait without bias or
-    force, no error, the heading at the initial yaw psi [rad]."""
-    return [frequency, undulation_angle, 0.0] + [0.0] * 12 + [psi]
+    force, no error, the heading at the initial yaw psi [rad], the path's first target
+    if there are `waypoints`."""
+    return [frequency, undulation_angle, 0.0] + [0.0] * 12 + [psi, 0.0, 1.0 if waypoints else 0.0, 0.0,
+                                                               float(waypoints)]
+
+
+def parse_waypoints(text: str) -> np.ndarray:
+    """The waypoints of the string parameter `waypoints`: waypoints separated by ';', each
+    'north,east,depth,speed' [m, m, m, m/s] with depth and speed optional (empty or left
+    out: NaN). Rows of WAYPOINT_FIELDS; ValueError naming the waypoint and field."""
+    rows = []
+    for i, item in enumerate((part for part in text.split(";") if part.strip()), start=1):
+        fields = item.split(",")
+        if not 2 <= len(fields) <= len(WAYPOINT_FIELDS):
+            raise ValueError(f"parameter waypoints: waypoint {i} '{item.strip()}' is not north,east[,depth[,speed]]")
+        row = []
+        for name, field in zip(WAYPOINT_FIELDS, fields + [""] * (len(WAYPOINT_FIELDS) - len(fields))):
+            try:
+                value = float(field) if field.strip() or name in ("north", "east") else math.nan
+            except ValueError:
+                raise ValueError(f"parameter waypoints: waypoint {i}: {name} '{field.strip()}' is not a number") from None
+            if field.strip() and not math.isfinite(value) or name == "speed" and value <= 0.0:
+                raise ValueError(f"parameter waypoints: waypoint {i}: {name} must be a finite number"
+                                 f"{' > 0 m/s' if name == 'speed' else ''}, got {field.strip()}")
+            row.append(value)
+        rows.append(row)
+    return np.array(rows, dtype=float).reshape(-1, len(WAYPOINT_FIELDS))
+
+
+def format_waypoints(rows) -> str:
+    """The `waypoints` parameter's text of rows of WAYPOINT_FIELDS (NaN: left empty)."""
+    return ";".join(",".join("" if math.isnan(v) else repr(float(v)) for v in row) for row in rows)
 
 
 def _regrown(ring: np.ndarray, state: np.ndarray, capacity: int) -> np.ndarray:
@@ -158,19 +244,21 @@ def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> f
     return (total + compensation) / count
 
 
-@entry("void(f8[::1], f8[::1], f8[::1], f8, f8, f8[::1], f8[::1])")
-def control_step(state, ring, inputs, t: float, dt: float, constants, out) -> None:
+@entry("void(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8, f8[::1], f8[::1])")
+def control_step(state, ring, path, inputs, t: float, dt: float, constants, out) -> None:
     """CONTROLLER_OUTPUTS of one sample at t [s] for a period dt [s] (module docstring)
-    into `out` (OUTPUT_SIZE), advancing `state` and `ring` in place (Controller); `constants` is
-    Controller.constants."""
+    into `out` (OUTPUT_SIZE), advancing `state` and `ring` in place (Controller); `path`
+    is the waypoints' rows flattened, `constants` Controller.constants."""
     mode, start_time, turn_bias, zigzag_bias, threshold = constants[0], constants[1], constants[2], \
         constants[3], constants[4]
     kp, ki, kd, limit = constants[5], constants[6], constants[7], constants[8]
     first = state[RING_COUNT] == 0.0
     frequency, undulation_angle, bias = inputs[12], inputs[13], inputs[14]
-    yaw = tail_beat_heading(state, ring, inputs[5], frequency, dt)
+    beat = state[COMMANDED] if mode == 5 and not first else frequency     # the tail's own beat in mode 5
+    yaw = tail_beat_heading(state, ring, inputs[5], beat, dt)
     error = tracking_error(inputs[15:21], inputs[0:6])
     tau = np.zeros(6)
+    cross_track = 0.0
     active = t >= start_time - 1e-9
     if active and state[STARTED] == 0.0:
         state[STARTED], state[YAW_START] = 1.0, yaw
@@ -184,21 +272,97 @@ def control_step(state, ring, inputs, t: float, dt: float, constants, out) -> No
             state[SIGN] = 1.0
         bias = state[SIGN] * zigzag_bias
     elif mode == 3:
-        heading_error = wrap_angle(inputs[20] - yaw)
-        state[HEADING_INTEGRAL] += heading_error * dt
-        rate = 0.0 if first else (yaw - state[PREVIOUS]) / dt
-        command = kp * heading_error + ki * state[HEADING_INTEGRAL] - kd * rate
-        bias = min(limit, max(-limit, command))
-        if abs(command) > limit:      # anti-windup: stop integrating in saturation
-            state[HEADING_INTEGRAL] -= heading_error * dt
+        bias = heading_bias(state, wrap_angle(inputs[20] - yaw), yaw, first, dt, kp, ki, kd, limit)
     elif mode == 4:
-        tau, integral = track_force(inputs[0:6], inputs[6:12], error, state[10:16], dt, constants[N_LAW_CONSTANTS:])
+        tau, integral = track_force(inputs[0:6], inputs[6:12], error, state[10:16], dt,
+                                    constants[N_LAW_CONSTANTS:PATH_CONSTANTS])
         state[10:16] = integral                      # state[INTEGRAL] (numba takes no slice constants)
-    state[PREVIOUS] = yaw
+    elif mode == 5:
+        if first:
+            state[START_X], state[START_Y], state[SURGE_MEAN], state[SWAY_MEAN] = inputs[0], inputs[1], \
+                inputs[6], inputs[7]
+        lookahead, kappa, radius, crab_gain = constants[PATH_CONSTANTS], constants[PATH_CONSTANTS + 1], \
+            constants[PATH_CONSTANTS + 2], constants[PATH_CONSTANTS + 3]
+        period = 1.0 / beat if beat > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
+        state[SURGE_MEAN] += (inputs[6] - state[SURGE_MEAN]) * dt / (period + dt)     # over a tail beat
+        state[SWAY_MEAN] += (inputs[7] - state[SWAY_MEAN]) * dt / (period + dt)
+        crab = math.atan2(state[SWAY_MEAN], state[SURGE_MEAN]) if state[SURGE_MEAN] > 0.0 else 0.0
+        cross_track = path_leg(state, path, inputs[0], inputs[1], radius)
+        if state[TARGET] < path.size // 4:
+            desired = state[LEG_DIRECTION] - math.atan((cross_track + kappa * state[Y_INT]) / lookahead) \
+                - crab_gain * crab
+            state[Y_INT] += dt * lookahead * cross_track / (lookahead * lookahead
+                                                            + (cross_track + kappa * state[Y_INT]) ** 2)
+            bias = heading_bias(state, wrap_angle(desired - yaw), yaw, first, dt, kp, ki, kd, limit)
+            speed = path[4 * int(state[TARGET]) + 3]
+            if not math.isnan(speed):
+                frequency = speed_frequency(state, speed, dt, constants[PATH_CONSTANTS + 4:])
+        else:
+            frequency, bias = 0.0, 0.0
+    state[PREVIOUS], state[COMMANDED] = yaw, frequency
     out[0], out[1], out[2] = frequency, undulation_angle, bias
     out[3:9] = tau
     out[9:15] = error
     out[15] = yaw
+    out[16] = cross_track
+    out[17] = state[TARGET] + 1.0 if mode == 5 else 0.0
+    out[18] = state[REACHED]
+    out[19] = path.size // 4
+
+
+@kernel
+def heading_bias(state, heading_error: float, yaw: float, first: bool, dt: float, kp: float, ki: float,
+                 kd: float, limit: float) -> float:
+    """The heading hold's bias [rad] for a heading error [rad] (PID, D on the rate of the
+    tail-beat-mean yaw [rad]), limited to +-limit, its integral not advanced in saturation."""
+    state[HEADING_INTEGRAL] += heading_error * dt
+    rate = 0.0 if first else (yaw - state[PREVIOUS]) / dt
+    command = kp * heading_error + ki * state[HEADING_INTEGRAL] - kd * rate
+    bias = min(limit, max(-limit, command))
+    if abs(command) > limit:      # anti-windup: stop integrating in saturation
+        state[HEADING_INTEGRAL] -= heading_error * dt
+    return bias
+
+
+@kernel
+def path_leg(state, path, x: float, y: float, radius: float) -> float:
+    """The cross-track error y_e [m] of the fish at north x, east y [m] to its leg, positive
+    to starboard; passes on (state[TARGET]) to the next waypoint while the fish is within
+    `radius` [m] of it (reached: Fossen's circle of acceptance) or past it along the leg
+    (missed), and sets state[LEG_DIRECTION] to the leg's direction pi_p [rad]. 0 once past
+    the last."""
+    n = path.size // 4
+    k = int(state[TARGET])
+    while k < n:
+        x0 = state[START_X] if k == 0 else path[4 * (k - 1)]
+        y0 = state[START_Y] if k == 0 else path[4 * (k - 1) + 1]
+        dx, dy = path[4 * k] - x0, path[4 * k + 1] - y0
+        length = math.hypot(dx, dy)
+        direction = math.atan2(dy, dx) if length > 0.0 else state[LEG_DIRECTION]
+        c, s = math.cos(direction), math.sin(direction)
+        reached = math.hypot(x - path[4 * k], y - path[4 * k + 1]) < radius
+        if not reached and (x - x0) * c + (y - y0) * s < length:
+            state[TARGET], state[LEG_DIRECTION] = k, direction
+            return -(x - x0) * s + (y - y0) * c
+        if reached:
+            state[REACHED] += 1.0
+        state[LEG_DIRECTION], state[Y_INT] = direction, 0.0
+        k += 1
+    state[TARGET] = n
+    return 0.0
+
+
+@kernel
+def speed_frequency(state, speed: float, dt: float, constants) -> float:
+    """The tail-beat frequency [Hz] for a desired speed [m/s]: speed / stride plus a PI loop
+    on the surge velocity averaged over a tail beat (state[SURGE_MEAN]), within [0,
+    highest]; `constants` are the path's [stride, kp, ki, highest] onwards."""
+    stride, gain, integral_gain, highest = constants[0], constants[1], constants[2], constants[3]
+    speed_error = speed - state[SURGE_MEAN]
+    command = speed / stride + gain * speed_error + state[SPEED_INTEGRAL] + integral_gain * speed_error * dt
+    if 0.0 <= command <= highest:                # anti-windup: the integral only moves inside the range
+        state[SPEED_INTEGRAL] += integral_gain * speed_error * dt
+    return min(highest, max(0.0, command))
 
 
 @kernel

@@ -53,7 +53,9 @@ VARIABLE_RANGES = {
     "FishPropulsion": {"max_substep": POSITIVE_STEP, **GAIT_COMMAND_RANGES},
     "FishController": {"mode": (min(MODES), max(MODES)), **GAIT_COMMAND_RANGES},
     "FishCurrent": {"gm_seed": (0, 2**31 - 1)}}
-MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track [1]"
+MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track, 5 path [1]"
+WAYPOINTS_DESCRIPTION = ("the path of mode 5: waypoints separated by ';', each 'north,east,depth,speed', depth "
+                         "and speed optional (depth is not followed: no depth actuator) [m, m, m, m/s]")
 SEED_DESCRIPTION = "seed of the Gauss-Markov noise [1]"
 
 # Inputs: (name, start, description)
@@ -107,7 +109,12 @@ CONTROLLER_OUTPUTS = ([("tail_frequency", "tail-beat frequency to the propulsion
                        ("tail_bias", "tail bias to the propulsion [rad]")]
                       + [(n, f"controller {d} on the body [{u}]") for n, d, u in FORCES]
                       + [(f"e_{n}", f"tracking error of {d}, reference - measured [{u}]") for n, d, u in ETA]
-                      + [("heading", "yaw averaged over one tail-beat period, unwrapped [rad]")])
+                      + [("heading", "yaw averaged over one tail-beat period, unwrapped [rad]"),
+                         ("path_cross_track", "path: cross-track error to the leg, positive to starboard [m]"),
+                         ("path_target", "path: number of the waypoint steered to, 1 first, waypoints + 1 "
+                          "when done (0: not in path mode) [1]"),
+                         ("path_reached", "path: waypoints reached within the acceptance radius so far [1]"),
+                         ("path_waypoints", "path: number of waypoints of the path [1]")])
 assert len(CONTROLLER_OUTPUTS) == CONTROLLER_OUTPUT_SIZE, "controller.control_step writes these outputs"
 CURRENT_OUTPUTS = [("current_north", "current velocity, north [m/s]"),
                    ("current_east", "current velocity, east [m/s]"),
