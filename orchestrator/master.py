@@ -351,7 +351,7 @@ class _StepPlan:
     with the outputs written straight into the signal vector, the sources of its
     connected inputs, its scheduled inputs, its ratio and step."""
     __slots__ = ("inst", "ratio", "h", "calls", "sources", "n_conn", "n_in", "connected_view", "scheduled_view",
-                 "schedule")
+                 "schedule", "held", "held_at", "held_values")
 
     def __init__(self, inst: _Instance, in_vrs: list[int], signal: np.ndarray, base: float) -> None:
         self.inst, self.ratio, self.h = inst, inst.ratio, inst.ratio * base
@@ -363,136 +363,185 @@ class _StepPlan:
         self.connected_view = self.calls.inputs[:self.n_conn]
         self.scheduled_view = self.calls.inputs[self.n_conn:]
         self.schedule = inst.schedule                  # [step, input]
+        self.held = False                              # scheduled inputs held at values of the caller's
+        self.held_at = np.zeros(0, dtype=np.intp)      # (orchestrator.stepping): their places, their values
+        self.held_values = np.zeros(0)
 
 
-def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
-             progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring."""
-    options = options or RunOptions()
-    coupling = options.coupling or scenario.coupling
-    if coupling not in COUPLINGS:
-        raise UserError(f"coupling must be one of {', '.join(COUPLINGS)}, got '{coupling}'")
-    if options.zero_start and coupling != "jacobi":
-        raise UserError("a zero start (fmpy.ssp's convention) exists only with Jacobi coupling")
-    grid = timeline(system, scenario, options)
-    stop_time, steps, base, n_ticks, out_ratio = grid.stop_time, grid.steps, grid.base, grid.n_ticks, grid.out_ratio
+class CoSimulation:
+    """One run's FMUs in its stages: made (the FMUs' model descriptions read, parameters
+    resolved and checked, the signal vector laid out, connections and scenario columns
+    bound: nothing instantiated), `start`ed (instantiated, parameters set, initialised,
+    the initial outputs read), stepped one base tick at a time (`tick`), `close`d
+    (terminated and freed, whatever state they are in). `simulate` runs it to the stop
+    time; orchestrator.stepping lets a caller step it."""
 
-    load_start = time.perf_counter()
-    instance_list, paths = _load(system, Path(fmu_dir))
-    instances = {i.name: i for i in instance_list}
-    for inst in instance_list:
-        inst.step = steps[inst.name]
-        inst.ratio = int(round(inst.step / base))
-    driven = system.driven_inputs()
-    values, origins = resolve_parameters(instances, {**scenario.parameters, **options.parameters}, driven)
+    def __init__(self, system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions) -> None:
+        self.system, self.options = system, options
+        self.coupling = options.coupling or scenario.coupling
+        if self.coupling not in COUPLINGS:
+            raise UserError(f"coupling must be one of {', '.join(COUPLINGS)}, got '{self.coupling}'")
+        if options.zero_start and self.coupling != "jacobi":
+            raise UserError("a zero start (fmpy.ssp's convention) exists only with Jacobi coupling")
+        self.grid = grid = timeline(system, scenario, options)
+        self.instance_list, self.paths = _load(system, Path(fmu_dir))
+        self.instances = instances = {i.name: i for i in self.instance_list}
+        for inst in self.instance_list:
+            inst.step = grid.steps[inst.name]
+            inst.ratio = int(round(inst.step / grid.base))
+        self.driven = driven = system.driven_inputs()
+        self.values, self.origins = resolve_parameters(instances, {**scenario.parameters, **options.parameters},
+                                                       driven)
+        # signal vector: every output of every instance, in system order
+        self.columns, self.units, offset = [], {"time": "s"}, 0
+        for inst in self.instance_list:
+            inst.out_names = [v.name for v in inst.md.modelVariables if v.causality == "output"]
+            inst.out_slice = slice(offset, offset + len(inst.out_names))
+            offset += len(inst.out_names)
+            for n in inst.out_names:
+                self.columns.append(f"{inst.name}.{n}")
+                self.units[f"{inst.name}.{n}"] = inst.variables[n].unit or "1"
+        self.index = index = {name: i for i, name in enumerate(self.columns)}
+        for conn in system.connections:
+            inst, var = _variable(instances, conn.target, "system connection")
+            if conn.source not in index:
+                raise UserError(f"system connection: {conn.source} is not an output")
+            inst.in_vrs.append(var.valueReference)
+            inst.in_sources.append(index[conn.source])
+        self.scheduled_vrs: dict[str, list[int]] = {name: [] for name in instances}
+        for series in driven_series(scenario, options):
+            inst, var = _variable(instances, series.target, series.origin)
+            if var.causality != "input":
+                raise UserError(f"{series.origin}: column {series.target} is an {var.causality}; "
+                                "only inputs can vary in time (set parameters in a '# name = value' line)")
+            if series.target in driven:
+                raise UserError(f"{series.origin}: column {series.target} is driven by {driven[series.target]}")
+            inst.scheduled.append((series, var))
+            self.scheduled_vrs[inst.name].append(var.valueReference)
+        for inst in self.instance_list:
+            if inst.scheduled:
+                inst.schedule = Schedule(inst.scheduled, inst.step, math.ceil(grid.n_ticks / inst.ratio))
+        self.signal = np.zeros(len(self.columns))       # every FMU's latest outputs
+        self.published = np.zeros(len(self.columns))    # Jacobi: the outputs of the steps that have ended
+        self.jacobi = self.coupling == "jacobi"
+        self.plan: list[_StepPlan] = []
+        self.do_steps = 0
 
-    # signal vector: every output of every instance, in system order
-    columns, units, offset = [], {"time": "s"}, 0
-    for inst in instance_list:
-        inst.out_names = [v.name for v in inst.md.modelVariables if v.causality == "output"]
-        inst.out_slice = slice(offset, offset + len(inst.out_names))
-        offset += len(inst.out_names)
-        for n in inst.out_names:
-            columns.append(f"{inst.name}.{n}")
-            units[f"{inst.name}.{n}"] = inst.variables[n].unit or "1"
-    index = {name: i for i, name in enumerate(columns)}
-    for conn in system.connections:
-        inst, var = _variable(instances, conn.target, "system connection")
-        if conn.source not in index:
-            raise UserError(f"system connection: {conn.source} is not an output")
-        inst.in_vrs.append(var.valueReference)
-        inst.in_sources.append(index[conn.source])
-    scheduled_vrs: dict[str, list[int]] = {name: [] for name in instances}
-    for series in driven_series(scenario, options):
-        inst, var = _variable(instances, series.target, series.origin)
-        if var.causality != "input":
-            raise UserError(f"{series.origin}: column {series.target} is an {var.causality}; "
-                            "only inputs can vary in time (set parameters in a '# name = value' line)")
-        if series.target in driven:
-            raise UserError(f"{series.origin}: column {series.target} is driven by {driven[series.target]}")
-        inst.scheduled.append((series, var))
-        scheduled_vrs[inst.name].append(var.valueReference)
-    for inst in instance_list:
-        if inst.scheduled:
-            inst.schedule = Schedule(inst.scheduled, inst.step, math.ceil(n_ticks / inst.ratio))
+    @property
+    def visible(self) -> np.ndarray:
+        """The outputs as the FMUs' inputs see them between ticks: the published ones
+        (Jacobi) or the latest (Gauss-Seidel)."""
+        return self.published if self.jacobi else self.signal
 
-    results = ResultRows(columns, options.spool)
-    signal = np.zeros(len(columns))       # every FMU's latest outputs
-    published = np.zeros(len(columns))    # Jacobi: the outputs of the steps that have ended
-    status, error, do_steps = "ok", None, 0
-    sim_start = load_start
-    stop = _InterruptFlag()
-    try:
-        for inst in instance_list:
-            inst.slave = FMU2Slave(guid=inst.md.guid, unzipDirectory=str(unpacked(paths[inst.name])),
+    def start(self) -> None:
+        """Instantiate every FMU, set its parameters and first scheduled inputs, initialise
+        it and read its initial outputs into the signal vector."""
+        for inst in self.instance_list:
+            inst.slave = FMU2Slave(guid=inst.md.guid, unzipDirectory=str(unpacked(self.paths[inst.name])),
                                    modelIdentifier=inst.md.coSimulation.modelIdentifier, instanceName=inst.name)
             callbacks = fmi2CallbackFunctions()
             callbacks.logger = _logger(inst.messages)
             callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             inst.slave.instantiate(callbacks=callbacks, loggingOn=True)   # else errors are not logged
-            inst.slave.setupExperiment(startTime=0.0, stopTime=stop_time)
+            inst.slave.setupExperiment(startTime=0.0, stopTime=self.grid.stop_time)
             inst.slave.enterInitializationMode()
             inst.initialized = True
-            reals = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "Real"}
-            ints = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "Integer"}
-            first = dict(zip(scheduled_vrs[inst.name], inst.schedule[0])) if inst.schedule else {}
+            values = self.values[inst.name]
+            reals = {n: v for n, v in values.items() if inst.variables[n].type == "Real"}
+            ints = {n: v for n, v in values.items() if inst.variables[n].type == "Integer"}
+            first = dict(zip(self.scheduled_vrs[inst.name], inst.schedule[0])) if inst.schedule else {}
             if reals or first:
                 inst.slave.setReal([inst.variables[n].valueReference for n in reals] + list(first),
                                    list(reals.values()) + list(first.values()))
             if ints:
                 inst.slave.setInteger([inst.variables[n].valueReference for n in ints], [int(v) for v in ints.values()])
-            texts = {n: v for n, v in values[inst.name].items() if inst.variables[n].type == "String"}
+            texts = {n: v for n, v in values.items() if inst.variables[n].type == "String"}
             if texts:
                 inst.slave.setString([inst.variables[n].valueReference for n in texts], list(texts.values()))
-            _initialise(inst, origins[inst.name])
-        plan = [_StepPlan(inst, inst.in_vrs + scheduled_vrs[inst.name], signal, base) for inst in instance_list]
-        for step in plan:                       # the initial outputs, into signal
+            _initialise(inst, self.origins[inst.name])
+        self.plan = [_StepPlan(inst, inst.in_vrs + self.scheduled_vrs[inst.name], self.signal, self.grid.base)
+                     for inst in self.instance_list]
+        for step in self.plan:                       # the initial outputs, into signal
             if step.calls.get_outputs() > FMI_WARNING:
                 raise RunError(_failure(step.inst, 0.0, "fmi2GetReal"))
-        if not options.zero_start:
-            np.copyto(published, signal)
-        first_tick, save_at, print_of = _saved_state_plan(options, instance_list, system, steps, coupling, values,
-                                                          base, n_ticks, signal, published)
-        results.append(first_tick * base, signal)
-        sim_start = time.perf_counter()
-        jacobi = coupling == "jacobi"
+        if not self.options.zero_start:
+            np.copyto(self.published, self.signal)
+
+    def tick(self, k: int) -> None:
+        """Base tick k: every FMU due at it steps from k h (module docstring), its inputs set
+        from the outputs and its scenario columns (or the values `hold` put in their place);
+        Jacobi then publishes the outputs of the steps that end. RunError naming the FMU
+        whose call fails."""
+        base, n_ticks = self.grid.base, self.grid.n_ticks
+        t = k * base
+        source = self.published if self.jacobi else self.signal
         warning = FMI_WARNING
+        for step in self.plan:
+            if k % step.ratio:
+                continue
+            started = perf_counter()
+            calls = step.calls
+            if step.n_conn:
+                source.take(step.sources, out=step.connected_view)
+            if step.schedule is not None:
+                step.scheduled_view[:] = step.schedule[k // step.ratio]
+                if step.held:
+                    step.scheduled_view[step.held_at] = step.held_values
+            if step.n_in and calls.set_inputs() > warning:
+                raise RunError(_failure(step.inst, t, "fmi2SetReal"))
+            h = step.h if k + step.ratio <= n_ticks else (n_ticks - k) * base    # the last may be short
+            if calls.do_step(t, h, 1) > warning:
+                raise RunError(_failure(step.inst, t, "fmi2DoStep"))
+            self.do_steps += 1
+            if calls.get_outputs() > warning:        # into signal[inst.out_slice]
+                raise RunError(_failure(step.inst, t, "fmi2GetReal"))
+            step.inst.busy += perf_counter() - started
+        if self.jacobi:
+            for inst in self.instance_list:
+                if (k + 1) % inst.ratio == 0 or k + 1 == n_ticks:
+                    self.published[inst.out_slice] = self.signal[inst.out_slice]
+
+    def check_finite(self, t: float) -> None:
+        """RunError naming the first output that is not finite at t [s]."""
+        if not np.isfinite(self.signal).all():
+            bad = self.columns[int(np.argmin(np.isfinite(self.signal)))]
+            raise RunError(f"{bad} is not finite at t = {t:g} s")
+
+    def close(self) -> None:
+        """Terminate and free every instantiated FMU (_shutdown)."""
+        _shutdown(self.instance_list)
+
+
+def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
+             progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring."""
+    options = options or RunOptions()
+    load_start = time.perf_counter()
+    sim = CoSimulation(system, scenario, fmu_dir, options)
+    grid, instance_list = sim.grid, sim.instance_list
+    base, n_ticks, out_ratio = grid.base, grid.n_ticks, grid.out_ratio
+    results = ResultRows(sim.columns, options.spool)
+    status, error = "ok", None
+    sim_start = load_start
+    stop = _InterruptFlag()
+    try:
+        sim.start()
+        first_tick, save_at, print_of = _saved_state_plan(options, instance_list, system, grid.steps, sim.coupling,
+                                                          sim.values, base, n_ticks, sim.signal, sim.published)
+        results.append(first_tick * base, sim.signal)
+        sim_start = time.perf_counter()
+        source = sim.visible
         for k in range(first_tick, n_ticks):
             if stop.requested:
                 raise KeyboardInterrupt
-            t = k * base
-            source = published if jacobi else signal
-            for step in plan:
-                if k % step.ratio:
-                    continue
-                started = perf_counter()
-                calls = step.calls
-                if step.n_conn:
-                    source.take(step.sources, out=step.connected_view)
-                if step.schedule is not None:
-                    step.scheduled_view[:] = step.schedule[k // step.ratio]
-                if step.n_in and calls.set_inputs() > warning:
-                    raise RunError(_failure(step.inst, t, "fmi2SetReal"))
-                h = step.h if k + step.ratio <= n_ticks else (n_ticks - k) * base    # the last may be short
-                if calls.do_step(t, h, 1) > warning:
-                    raise RunError(_failure(step.inst, t, "fmi2DoStep"))
-                do_steps += 1
-                if calls.get_outputs() > warning:        # into signal[inst.out_slice]
-                    raise RunError(_failure(step.inst, t, "fmi2GetReal"))
-                step.inst.busy += perf_counter() - started
-            if jacobi:
-                for inst in instance_list:
-                    if (k + 1) % inst.ratio == 0 or k + 1 == n_ticks:
-                        published[inst.out_slice] = signal[inst.out_slice]
+            sim.tick(k)
             if (k + 1) % out_ratio == 0 or k + 1 == n_ticks:
-                if not np.isfinite(signal).all():
-                    bad = columns[int(np.argmin(np.isfinite(signal)))]
-                    raise RunError(f"{bad} is not finite at t = {(k + 1) * base:g} s")
+                sim.check_finite((k + 1) * base)
                 results.append((k + 1) * base, source)
             if k + 1 == save_at:
                 saved_state.write(options.save_state[1], save_at, base, print_of(save_at),
-                                  {i.name: i.slave for i in instance_list}, signal, published)
+                                  {i.name: i.slave for i in instance_list}, sim.signal, sim.published)
             if progress is not None and k % 1000 == 0:
                 progress(k, n_ticks)
         results.store()
@@ -513,14 +562,15 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     finally:
         stop.restore()
         sim_end = time.perf_counter()
-        _shutdown(instance_list)
+        sim.close()
     if status == "failed" and results.count == 0:
         results.discard()
         raise RunError(error)
-    return RunResult(columns=results.columns(), rows=results, units=units,
-                     status=status, error=error, steps=steps, base_step=base,
-                     coupling=coupling, stop_time=stop_time, load_time_s=sim_start - load_start,
-                     simulation_time_s=sim_end - sim_start, do_steps=do_steps, parameters=flat_parameters(values),
+    return RunResult(columns=results.columns(), rows=results, units=sim.units,
+                     status=status, error=error, steps=grid.steps, base_step=base,
+                     coupling=sim.coupling, stop_time=grid.stop_time, load_time_s=sim_start - load_start,
+                     simulation_time_s=sim_end - sim_start, do_steps=sim.do_steps,
+                     parameters=flat_parameters(sim.values),
                      instance_time_s={i.name: i.busy for i in instance_list})
 
 
