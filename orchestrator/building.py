@@ -30,6 +30,7 @@ from .guard import SOURCE as GUARD_SOURCE, guard_members
 REPO = Path(__file__).resolve().parents[1]
 FMU_SRC = REPO / "fmu_src"
 DEFAULT_BUILD_DIR = REPO / "build"
+SCENARIO_DIR = REPO / "scenarios"          # the shipped scenarios
 SCRIPTS = {"FishCurrent": "fish_current.py", "FishBody": "fish_body.py",
            "FishPropulsion": "fish_propulsion.py", "FishController": "fish_controller.py"}
 HASH_NAME = "resources/source_sha256.txt"

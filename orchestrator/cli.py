@@ -30,15 +30,13 @@ import time
 from typing import Callable
 from pathlib import Path
 
-from .building import DEFAULT_BUILD_DIR, REPO, ensure_built
+from .building import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
 from .errors import UserError
 from .master import RunOptions
 from .rundir import prepare
 from .scenario import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
 from .system import fish_system
 from .video import MAX_PIXELS
-
-SCENARIO_DIR = REPO / "scenarios"
 
 
 class _Parser(argparse.ArgumentParser):
