@@ -1,0 +1,65 @@
+"""Steps per second of the Gymnasium environments at their 0.1 s control period:
+
+    python benchmarks/envs.py [--steps 2000]
+
+Times `--steps` steps of RoboFish/Waypoint-v0 and RoboFish/Swim-v0 with a fixed gait
+(resetting when an episode ends), and, for comparison, the same number of 0.1 s steps of
+orchestrator.stepping.Simulation alone, alternated three times; prints the best of each
+and what one step costs. Writes nothing.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import orchestrator.envs  # noqa: F401
+from orchestrator.envs import CONTROL_PERIOD
+from orchestrator.stepping import Simulation
+
+ACTION = np.array([1.0, math.radians(42.0), 0.05], dtype=np.float32)
+
+
+def env_rate(env: gym.Env, steps: int) -> float:
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(ACTION)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def simulation_rate(sim: Simulation, steps: int) -> float:
+    sim.reset()
+    start = time.perf_counter()
+    for _ in range(steps):
+        if sim.time + CONTROL_PERIOD > sim.stop_time:
+            sim.reset()
+        sim.step(CONTROL_PERIOD)
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000)
+    steps = parser.parse_args().steps
+    envs = {name: gym.make(name) for name in ("RoboFish/Waypoint-v0", "RoboFish/Swim-v0")}
+    sim = Simulation("forward", stop_time=60.0, parameters={"controller.mode": 0})
+    best = {name: 0.0 for name in (*envs, "Simulation.step(0.1)")}
+    for _ in range(3):
+        for name, env in envs.items():
+            best[name] = max(best[name], env_rate(env, steps))
+        best["Simulation.step(0.1)"] = max(best["Simulation.step(0.1)"], simulation_rate(sim, steps))
+    for name, rate in best.items():
+        print(f"{name:24s} {rate:7.0f} steps/s   {1e3 / rate:6.3f} ms a step")
+    for env in envs.values():
+        env.close()
+    sim.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,200 @@
+"""Gymnasium environments of the robotic fish, registered on `import orchestrator.envs`:
+
+- `RoboFish/Waypoint-v0`: swim to a target placed 3-6 m away, within 90 deg of the
+  fish's initial heading (drawn at each reset from the episode's seed).
+- `RoboFish/Swim-v0`: swim north at a speed drawn at each reset (0.2-0.45 m/s).
+
+Both run the co-simulation of the four FMUs (orchestrator.stepping) with the controller
+in open loop (mode 0): the action is the tail's own command, every control period
+(0.1 s): tail-beat frequency [Hz] in [0, 2.5], undulation angle [rad] in [0, pi/2],
+bias [rad] in [-pi/4, pi/4] (the range the heading hold uses for corners). A current
+may be set (`current_speed` [m/s], `current_direction` [rad], `current_sigma` [m/s] of
+its Gauss-Markov variation); `reset(seed=...)` seeds the targets and the current's
+Gauss-Markov seed (a new seed reloads the FMUs, 0.5 s: the seed is a parameter fixed at
+initialisation; otherwise a reset restores the FMUs' states in under a millisecond).
+
+Observations (float32, SI, clipped to bounds of 100 m, 5 m/s, 20 rad/s, pi rad): Waypoint-v0: the target in the body frame (x forward, y
+starboard) [m], surge, sway and yaw rate through the water [m/s, m/s, rad/s], the four
+tail joint angles [rad]. Swim-v0: the speed error u_r - U_d, sway v_r, yaw rate r_r,
+yaw psi, the joint angles, and U_d.
+
+Rewards: Waypoint-v0: the distance gained towards the target each step [m], minus 0.01
+per step (time), plus 10 on arrival (within 0.5 m: terminated). Swim-v0: -(|u_r - U_d|
++ 0.3 |psi|) * dt [m, rad s]. Episodes are truncated at 60 s (600 steps); a run that
+blows up (an FMU fails) ends terminated with reward -10.
+"""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .errors import RunError
+from .fishdraw import hull_outline, tail_chain, to_ned
+from .stepping import Simulation
+from robofish.parameters import Fish
+
+CONTROL_PERIOD = 0.1                  # s: one action
+EPISODE = 60.0                        # s: truncation
+# float32 bounds inside the FMUs' float64 ranges (float32(pi / 2) is above pi / 2)
+_below = lambda x: float(np.nextafter(np.float32(x), np.float32(0)))  # noqa: E731
+ACTION_LOW = np.array([0.0, 0.0, -_below(math.pi / 4)], dtype=np.float32)
+ACTION_HIGH = np.array([2.5, _below(math.pi / 2), _below(math.pi / 4)], dtype=np.float32)
+JOINTS = [f"propulsion.theta_{i}" for i in range(1, 5)]
+ARRIVAL = 0.5                         # m
+# observation bounds: positions [m], speeds [m/s], rates [rad/s], angles [rad]
+POSITION, SPEED, RATE, ANGLE = 100.0, 5.0, 20.0, math.pi
+
+
+class _FishEnv(gym.Env):
+    """The shared part: the simulation, actions, seeding, rendering."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1.0 / CONTROL_PERIOD))}
+
+    def __init__(self, render_mode: str | None = None, current_speed: float = 0.0,
+                 current_direction: float = math.pi / 2, current_sigma: float = 0.0, fmu_dir=None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
+        self._current = {"current.current_speed": float(current_speed),
+                         "current.current_direction": float(current_direction),
+                         "current.gm_sigma": float(current_sigma)}
+        self._fmu_dir = fmu_dir
+        self._seed = 0
+        self.sim = self._load(0)
+
+    def _load(self, seed: int) -> Simulation:
+        return Simulation("forward", self._fmu_dir, stop_time=EPISODE + 10 * CONTROL_PERIOD,
+                          parameters={"controller.mode": 0, "current.gm_seed": seed, **self._current})
+
+    def _restart(self, seed: int | None) -> None:
+        """The fish back at its start; a new Gauss-Markov seed reloads the FMUs."""
+        super().reset(seed=seed)
+        gm_seed = int(self.np_random.integers(0, 2**31 - 1)) if self._current["current.gm_sigma"] > 0 else 0
+        if seed is not None and gm_seed != self._seed:
+            self.sim.close()
+            self.sim, self._seed = self._load(gm_seed), gm_seed
+        else:
+            self.sim.reset()
+
+    def _act(self, action) -> bool:
+        """Apply the action and advance a control period; False if the simulation failed."""
+        command = np.clip(np.asarray(action, dtype=float), ACTION_LOW, ACTION_HIGH)
+        for name, value in zip(("controller.frequency", "controller.undulation_angle", "controller.bias"), command):
+            self.sim.set(name, float(value))
+        try:
+            self.sim.step(CONTROL_PERIOD)
+        except RunError:
+            return False
+        return True
+
+    def _truncated(self) -> bool:
+        return self.sim.time >= EPISODE - 1e-9
+
+    def _joints(self) -> list[float]:
+        return [self.sim.get(n) for n in JOINTS]
+
+    def render(self):
+        """The fish from above (its outline and tail chain) and its target, as RGB."""
+        if self.render_mode != "rgb_array":
+            return None
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fish = Fish()
+        x, y, psi = (self.sim.get(f"body.{n}") for n in ("x", "y", "psi"))
+        fig, ax = plt.subplots(figsize=(4, 4), dpi=80)
+        hull = to_ned(*hull_outline(fish), x, y, psi)
+        tail = to_ned(*tail_chain(fish, np.array(self._joints())), x, y, psi)
+        ax.fill(hull[1], hull[0], color="tab:orange")
+        ax.plot(tail[1], tail[0], color="tab:red", lw=2)
+        target = self._target_ned()
+        if target is not None:
+            ax.plot(target[1], target[0], "x", color="tab:green", ms=10, mew=2)
+        centre = target if target is not None else (x, y)
+        span = max(2.0, 1.2 * math.hypot(x - centre[0], y - centre[1]))
+        ax.set(xlim=(centre[1] - span, centre[1] + span), ylim=(centre[0] - span, centre[0] + span),
+               xlabel="east y [m]", ylabel="north x [m]", aspect="equal")
+        fig.tight_layout()
+        fig.canvas.draw()
+        image = np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy()
+        plt.close(fig)
+        return image
+
+    def _target_ned(self):
+        return None
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+class WaypointEnv(_FishEnv):
+    """RoboFish/Waypoint-v0 (module docstring)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        bound = np.array([POSITION, POSITION, SPEED, SPEED, RATE] + [ANGLE] * 4, dtype=np.float32)
+        self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
+        self.target = np.zeros(2)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._restart(seed)
+        distance, bearing = self.np_random.uniform(3.0, 6.0), self.np_random.uniform(-math.pi / 2, math.pi / 2)
+        self.target = np.array([distance * math.cos(bearing), distance * math.sin(bearing)])
+        self.distance = distance
+        return self._observe(), {"distance_m": distance}
+
+    def step(self, action):
+        if not self._act(action):
+            return self._observe(), -10.0, True, False, {"error": "the simulation failed"}
+        distance = math.hypot(*(self.target - [self.sim.get("body.x"), self.sim.get("body.y")]))
+        reward = (self.distance - distance) - 0.01
+        self.distance = distance
+        arrived = distance < ARRIVAL
+        reward += 10.0 if arrived else 0.0
+        return self._observe(), float(reward), arrived, self._truncated() and not arrived, {"distance_m": distance}
+
+    def _observe(self) -> np.ndarray:
+        x, y, psi = (self.sim.get(f"body.{n}") for n in ("x", "y", "psi"))
+        dx, dy = self.target[0] - x, self.target[1] - y
+        c, s = math.cos(psi), math.sin(psi)
+        observed = [c * dx + s * dy, -s * dx + c * dy, self.sim.get("body.u_r"), self.sim.get("body.v_r"),
+                    self.sim.get("body.r_r"), *self._joints()]
+        return np.clip(np.array(observed, dtype=np.float32), self.observation_space.low, self.observation_space.high)
+
+    def _target_ned(self):
+        return self.target
+
+
+class SwimEnv(_FishEnv):
+    """RoboFish/Swim-v0 (module docstring)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        bound = np.array([SPEED, SPEED, RATE, ANGLE] + [ANGLE] * 4 + [SPEED], dtype=np.float32)
+        self.observation_space = spaces.Box(-bound, bound, dtype=np.float32)
+        self.speed = 0.3
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._restart(seed)
+        self.speed = float(self.np_random.uniform(0.2, 0.45))
+        return self._observe(), {"speed_m_s": self.speed}
+
+    def step(self, action):
+        if not self._act(action):
+            return self._observe(), -10.0, True, False, {"error": "the simulation failed"}
+        error = abs(self.sim.get("body.u_r") - self.speed) + 0.3 * abs(self.sim.get("body.psi"))
+        return self._observe(), float(-error * CONTROL_PERIOD), False, self._truncated(), {"speed_m_s": self.speed}
+
+    def _observe(self) -> np.ndarray:
+        observed = [self.sim.get("body.u_r") - self.speed, self.sim.get("body.v_r"), self.sim.get("body.r_r"),
+                    self.sim.get("body.psi"), *self._joints(), self.speed]
+        return np.clip(np.array(observed, dtype=np.float32), self.observation_space.low, self.observation_space.high)
+
+
+for _id, _entry in (("RoboFish/Waypoint-v0", WaypointEnv), ("RoboFish/Swim-v0", SwimEnv)):
+    if _id not in gym.registry:
+        gym.register(id=_id, entry_point=_entry, max_episode_steps=int(round(EPISODE / CONTROL_PERIOD)))
