@@ -47,16 +47,21 @@ def test_error_messages_reach_the_host_with_logging_off_and_debug_messages_do_no
 
 
 def test_a_hundred_instantiate_error_free_cycles_in_one_process(fmu_dir):
-    """In a child process, so that a crash is seen as one (it was a segfault on main)."""
+    """In a child process, so that a crash is seen as one (it was a segfault on main).
+    The child ends as the orchestrator does, without interpreter finalization: the loaded
+    pythonfmu libraries' static destructors can abort a process at exit (seen once in CI
+    after "done": 'corrupted double-linked list'; cli.exit_without_finalizers)."""
     code = textwrap.dedent(f"""
         import sys; sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
         from pathlib import Path
         from fmi_host import Host, ERROR
+        from orchestrator.cli import exit_without_finalizers
         for i in range(100):
             body = Host(Path({str(fmu_dir)!r}), "FishBody")
             assert body.initialise(density=-5.0) == ERROR, i
             body.free()
         print("done")
+        exit_without_finalizers(0)
         """)
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and done.stdout.strip() == "done", done.stderr[-2000:]
@@ -136,6 +141,7 @@ def test_bytes_that_are_no_state_are_refused_and_a_fatal_instance_is_freed_witho
         import sys; sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
         from pathlib import Path
         from fmi_host import Host, ERROR, FATAL
+        from orchestrator.cli import exit_without_finalizers
         body = Host(Path({str(fmu_dir)!r}), "FishBody")
         body.initialise()
         assert body.status("deSerializeFMUstate", b"garbage") == ERROR
@@ -145,6 +151,7 @@ def test_bytes_that_are_no_state_are_refused_and_a_fatal_instance_is_freed_witho
         assert body.status("doStep", 0.0, 0.01) == ERROR
         body.free()
         print("freed")
+        exit_without_finalizers(0)          # as the orchestrator ends (the test above)
         """)
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0 and done.stdout.strip() == "freed", done.stderr[-2000:]
