@@ -1,10 +1,13 @@
-"""Build the RoboFish FMUs: `python build.py [--out DIR] [--force]`.
+"""Build the RoboFish FMUs: `python build.py [--out DIR] [--force] [--controller FILE [--name NAME]]`.
 
 Builds FishCurrent, FishBody, FishPropulsion and FishController from `fmu_src/` with
 pythonfmu, patches their modelDescription.xml (InitialUnknowns, units), validates
 each with fmpy and prints one line per FMU. FMUs whose sources did not change are kept.
 Then writes `fish.ssp` beside them, the system wired as the orchestrator runs it, and
 `FishRobot.fmu`, the same system as one FMU (orchestrator/container.py).
+With `--controller FILE`, builds only a FishController-compatible FMU from the class
+`Controller` in FILE (examples/my_controller.py; docs/navigation.md), to swap in with a
+scenario's `# fmu.controller = NAME.fmu`.
 """
 from __future__ import annotations
 
@@ -12,14 +15,24 @@ import argparse
 import sys
 from pathlib import Path
 
-from orchestrator.building import CONTAINER_NAME, DEFAULT_BUILD_DIR, SSP_NAME, build_all
+from orchestrator.building import CONTAINER_NAME, DEFAULT_BUILD_DIR, SSP_NAME, build_all, build_controller
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR, help="output folder (default: build/)")
     parser.add_argument("--force", action="store_true", help="rebuild even when the sources did not change")
+    parser.add_argument("--controller", type=Path, help="build a controller FMU from this file's class Controller")
+    parser.add_argument("--name", help="the controller FMU's name (default: the file's name in CamelCase)")
     args = parser.parse_args(argv)
+    if args.controller is not None:
+        try:
+            fmu = build_controller(args.controller, args.out, args.name)
+        except (OSError, RuntimeError, ValueError) as error:
+            print(f"build.py: error: {error}", file=sys.stderr)
+            return 1
+        print(f"{fmu.name:16s} {fmu.variables:3d} variables {fmu.size / 1024:7.1f} KiB  {'built':10s} {fmu.path}")
+        return 0
     try:
         built = build_all(args.out, force=args.force)
     except (OSError, RuntimeError, ValueError) as error:

@@ -48,20 +48,29 @@ class FishFmu(Fmi2Slave):
     version = VERSION
     copyright = "RoboFish developers"
 
+    INTERFACE: str | None = None     # the FMU whose interface this one has (default: its class name)
+
+    @property
+    def kind(self) -> str:
+        """Which of robofish.interface's FMUs this is: its records, steps and ranges."""
+        return self.INTERFACE or type(self).__name__
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0,
-                                                    step_size=COMMUNICATION_STEPS[type(self).__name__])
+                                                    step_size=COMMUNICATION_STEPS[self.kind])
         self.initialised = False          # set once `setup` has built the physics
 
     # --- registration -------------------------------------------------------------
-    def declare(self, inputs: Iterable[tuple[str, float, str]], outputs: Iterable[tuple[str, str]]) -> None:
-        """Register this FMU's records and extra parameters, then `inputs` and `outputs`."""
-        kind = type(self).__name__
-        for cls in RECORDS[kind]:
+    def declare(self, inputs: Iterable[tuple[str, float, str]], outputs: Iterable[tuple[str, str]],
+                records: bool = True) -> None:
+        """Register this FMU's records and extra parameters (unless not `records`), then
+        `inputs` and `outputs`."""
+        kind = self.kind
+        for cls in RECORDS[kind] if records else ():
             for name, value, meta in flatten(cls()):
                 self.parameter(name, value, f"{meta['doc']} [{meta['unit']}]")
-        for name, start, description in EXTRA_PARAMETERS[kind]:
+        for name, start, description in EXTRA_PARAMETERS[kind] if records else ():
             self.parameter(name, start, description)
         for name, start, description in inputs:
             setattr(self, name, float(start))
@@ -196,10 +205,11 @@ class FishFmu(Fmi2Slave):
         """ValueError for the first parameter outside its range in VARIABLE_RANGES (the
         records check their own parameters)."""
         causality = {var.name: var.causality for var in self.vars.values()}
-        for name, (low, high) in VARIABLE_RANGES[type(self).__name__].items():
+        for name, (low, high) in VARIABLE_RANGES[self.kind].items():
+            if causality.get(name) != Fmi2Causality.parameter:     # an input, or not this FMU's
+                continue
             value = getattr(self, name)
-            if causality[name] == Fmi2Causality.parameter and not (
-                    (low is None or value >= low) and (high is None or value <= high)):
+            if not ((low is None or value >= low) and (high is None or value <= high)):
                 raise ValueError(f"parameter {name} must be in [{low}, {high}], got {value!r}")
 
     def check_gait_commands(self) -> None:

@@ -15,6 +15,7 @@ as one FMU, FishRobot.fmu (orchestrator.container).
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import sys
 import re
@@ -119,14 +120,15 @@ def patch_model_description(xml: bytes, ranges: dict[str, tuple[float | None, fl
     return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _rewrite(fmu: Path, digest: str, kind: str) -> None:
-    """Patch the model description of `fmu` (of FMU `kind`) in place and stamp the source hash."""
+def _rewrite(fmu: Path, digest: str, kind: str, identifier: str | None = None) -> None:
+    """Patch the model description of `fmu` (of FMU `kind`'s interface; its model
+    identifier `identifier`, default `kind`) in place and stamp the source hash."""
     with zipfile.ZipFile(fmu) as zin:
         members = {info.filename: zin.read(info) for info in zin.infolist()}
     description = patch_model_description(members["modelDescription.xml"], parameter_ranges(kind))
     members["modelDescription.xml"] = description
     members[HASH_NAME] = digest.encode()
-    members = guard_members(members, ElementTree.fromstring(description).get("guid"), kind)
+    members = guard_members(members, ElementTree.fromstring(description).get("guid"), identifier or kind)
     tmp = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
         for name, data in members.items():
@@ -196,7 +198,9 @@ def _write_container(out_dir: Path) -> None:
     shutil.rmtree(out_dir / CONTAINER_NAME.replace(".fmu", ".dir"), ignore_errors=True)
 
 
-IMPORTS = re.compile(r"^(\s*)(from|import) (robofish_fmi|robofish)\b", re.MULTILINE)
+IMPORTS = re.compile(r"^(\s*)(from|import) (robofish_fmi|robofish_user_law|robofish)\b", re.MULTILINE)
+USER_SCRIPT = "user_controller.py"       # the FMU script around a user's controller class
+USER_MODULE = "robofish_user_law"        # the name it imports the class's module by
 
 
 def _stage(source: Path, script: str, digest: str, folder: Path) -> tuple[Path, list[Path]]:
@@ -207,15 +211,67 @@ def _stage(source: Path, script: str, digest: str, folder: Path) -> tuple[Path, 
     then never share a module: Python keeps one module per name, and pythonfmu loads each
     FMU's modules by name (PythonFMU issue 228)."""
     tag = digest[:12]
-    rename = lambda text: IMPORTS.sub(lambda m: f"{m.group(1)}{m.group(2)} {m.group(3)}_{tag}", text)  # noqa: E731
     folder.mkdir(parents=True)
     staged = folder / f"{Path(script).stem}_{tag}.py"
-    staged.write_text(rename((source / script).read_text()))
+    staged.write_text(_renamed((source / script).read_text(), tag))
     adapter = folder / f"robofish_fmi_{tag}.py"
-    adapter.write_text(rename((source / "robofish_fmi.py").read_text()))
+    adapter.write_text(_renamed((source / "robofish_fmi.py").read_text(), tag))
     package = folder / f"robofish_{tag}"
     shutil.copytree(source / "robofish", package, ignore=shutil.ignore_patterns("__pycache__"))
     return staged, [package, adapter]
+
+
+def build_controller(law: Path, out_dir: Path = DEFAULT_BUILD_DIR, name: str | None = None) -> BuiltFmu:
+    """A FishController-compatible FMU from the class `Controller` of the Python file
+    `law` (fmu_src/user_controller.py), named `name` (default: the file's name in
+    CamelCase, my_controller.py -> MyController.fmu), into `out_dir`. ValueError in one
+    line for a file that is missing, does not define `Controller` with a `step`, or a name
+    that is no identifier or one of the four FMUs'."""
+    from pythonfmu.builder import FmuBuilder
+
+    law = Path(law)
+    name = name or "".join(part.capitalize() for part in re.split(r"[^A-Za-z0-9]+", law.stem) if part)
+    if not name.isidentifier() or name in SCRIPTS:
+        raise ValueError(f"--name {name!r}: the FMU's name must be an identifier other than {', '.join(SCRIPTS)}")
+    try:
+        text = law.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"{law}: cannot read the controller ({getattr(error, 'strerror', None) or error})") from None
+    try:
+        tree = ast.parse(text, str(law))
+    except SyntaxError as error:
+        raise ValueError(f"{law}:{error.lineno}: not Python: {error.msg}") from None
+    classes = {node.name: node for node in tree.body if isinstance(node, ast.ClassDef)}
+    if "Controller" not in classes or not any(getattr(f, "name", "") == "step" for f in classes["Controller"].body):
+        raise ValueError(f"{law}: defines no class Controller with a method step(t, dt, inputs) (see "
+                         "examples/my_controller.py)")
+    compile_kernels()
+    digest = hashlib.sha256(source_hash().encode() + (FMU_SRC / USER_SCRIPT).read_bytes() + text.encode()
+                            + name.encode()).hexdigest()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{name}.fmu"
+    with tempfile.TemporaryDirectory(prefix="robofish_build_") as tmp:
+        staged_script, staged_files = _stage(FMU_SRC, USER_SCRIPT, digest, Path(tmp) / "staged")
+        staged_script.write_text(re.sub(r"\bclass UserController\b", f"class {name}", staged_script.read_text()))
+        user_module = staged_script.parent / f"{USER_MODULE}_{digest[:12]}.py"
+        user_module.write_text(_renamed(text, digest[:12]))
+        made = FmuBuilder.build_FMU(staged_script, dest=tmp, project_files=[*staged_files, user_module],
+                                    canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        _rewrite(Path(made), digest, "FishController", name)
+        shutil.move(str(made), target)
+    problems = validation_problems(target)
+    if problems:
+        raise RuntimeError(f"{target}: FMI validation failed: {'; '.join(problems)}")
+    from fmpy import read_model_description
+    return BuiltFmu(name, target, len(read_model_description(str(target)).modelVariables), target.stat().st_size,
+                    True)
+
+
+def _renamed(text: str, tag: str) -> str:
+    """A module's source with its imports of robofish, robofish_fmi and the user's law
+    renamed to the build's (`_stage`)."""
+    return IMPORTS.sub(lambda m: f"{m.group(1)}{m.group(2)} {m.group(3)}_{tag}", text)
 
 
 def compile_kernels() -> bool:

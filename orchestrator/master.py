@@ -207,13 +207,22 @@ def _logger(messages: list[str]):
     return fmi2CallbackLoggerTYPE(log)
 
 
-def _load(system: System, fmu_dir: Path) -> tuple[list[_Instance], dict[str, str]]:
-    """Read each component's model description; UserError for a missing or corrupt FMU."""
+def _load(system: System, fmu_dir: Path, swapped: dict[str, tuple[Path, str]] | None = None
+          ) -> tuple[list[_Instance], dict[str, str]]:
+    """Read each component's model description, from `fmu_dir` or, for an instance in
+    `swapped`, from the FMU named there (its path and where it was named); UserError for a
+    missing or corrupt FMU, or a swapped one whose variables do not fit the connections."""
     instances, paths = [], {}
+    swapped = swapped or {}
+    unknown = sorted(set(swapped) - {c.name for c in system.components})
+    if unknown:
+        raise UserError(f"{swapped[unknown[0]][1]}: fmu.{unknown[0]}: no such instance; instances: "
+                        f"{', '.join(c.name for c in system.components)}")
     for comp in system.components:
-        path = fmu_dir / f"{comp.fmu}.fmu"
+        path, where = swapped.get(comp.name, (fmu_dir / f"{comp.fmu}.fmu", None))
         if not path.exists():
-            raise UserError(f"{path}: FMU not found; build the FMUs with 'python build.py'")
+            raise UserError(f"{where + ': ' if where else ''}{path}: FMU not found"
+                            + ("" if where else "; build the FMUs with 'python build.py'"))
         try:
             md = read_model_description(str(path))
         except Exception as error:          # fmpy raises bare Exception for a bad model description
@@ -221,9 +230,28 @@ def _load(system: System, fmu_dir: Path) -> tuple[list[_Instance], dict[str, str
         missing = _missing_files(path, md)
         if missing:                          # loading it would crash the process (seen: a segfault)
             raise UserError(f"{path}: incomplete FMU, {missing} missing; rebuild with 'python build.py --force'")
+        if where is not None:
+            _check_fits(system, comp.name, md, f"{where}: {path.name}")
         instances.append(_Instance(comp.name, md, {v.name: v for v in md.modelVariables}, comp.step, 1))
         paths[comp.name] = str(path)
     return instances, paths
+
+
+def _check_fits(system: System, name: str, md, what: str) -> None:
+    """UserError naming every variable that instance `name`'s connections need and the
+    FMU `md` lacks or has of another causality or type."""
+    variables = {v.name: v for v in md.modelVariables}
+    needed = ([(c.target.split(".", 1)[1], "input") for c in system.connections if c.target.startswith(name + ".")]
+              + [(c.source.split(".", 1)[1], "output") for c in system.connections if c.source.startswith(name + ".")])
+    problems = []
+    for variable, causality in dict.fromkeys(needed):
+        var = variables.get(variable)
+        if var is None:
+            problems.append(f"no {causality} {variable}")
+        elif var.causality != causality or var.type != "Real":
+            problems.append(f"{variable} is a {var.type} {var.causality}, not a Real {causality}")
+    if problems:
+        raise UserError(f"{what} does not fit instance {name}: {'; '.join(problems)}")
 
 
 def _missing_files(path: Path, md) -> str | None:
@@ -384,7 +412,7 @@ class CoSimulation:
         if options.zero_start and self.coupling != "jacobi":
             raise UserError("a zero start (fmpy.ssp's convention) exists only with Jacobi coupling")
         self.grid = grid = timeline(system, scenario, options)
-        self.instance_list, self.paths = _load(system, Path(fmu_dir))
+        self.instance_list, self.paths = _load(system, Path(fmu_dir), scenario.fmus)
         self.instances = instances = {i.name: i for i in self.instance_list}
         for inst in self.instance_list:
             inst.step = grid.steps[inst.name]

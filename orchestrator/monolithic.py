@@ -124,6 +124,9 @@ def check_records(kinds: dict[str, str], values: dict[str, dict[str, float]],
 def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None) -> RunResult:
     """Run `scenario` as one ODE; same result columns and RunResult as `master.simulate`."""
     options = options or RunOptions()
+    if scenario.fmus:
+        raise UserError(f"{next(iter(scenario.fmus.values()))[1]}: the monolithic reference runs the project's own "
+                        "models; a scenario that swaps an FMU in runs as a co-simulation only")
     grid = timeline(system, scenario, options)
     stop_time, steps, base, n_ticks, out_ratio = grid.stop_time, grid.steps, grid.base, grid.n_ticks, grid.out_ratio
     by_kind = {kind: name for name, kind in system.kinds().items()}

@@ -20,7 +20,8 @@ communication step [s]. Columns are `time` plus `instance.variable [unit]`; rows
 breakpoints, held until the next row (zero-order hold) unless the column is listed
 in `linear`. Names and units are checked against the FMUs when the run starts.
 `waypoints` names the waypoint file of the path mode (orchestrator.waypoints),
-relative to the scenario.
+relative to the scenario; `fmu.INSTANCE = path/My.fmu` runs that FMU in the place of
+the system's instance (when its variables fit the connections).
 """
 from __future__ import annotations
 
@@ -93,6 +94,8 @@ class Scenario:
     random: list[tuple[str, str | None, str, str]] = field(default_factory=list)
     samples: int | None = None
     seed: int = 0
+    # FMUs in place of the system's own: instance -> (path, "file:line") from "fmu.INSTANCE = path"
+    fmus: dict[str, tuple[Path, str]] = field(default_factory=dict)
 
 
 def parse_number(text: str, where: str, what: str) -> float:
@@ -139,6 +142,9 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
             raise ScenarioError(f"{where}: {key} must be a whole number >= {1 if key == 'samples' else 0}, got {text}")
         setattr(scenario, key, int(number))
         return
+    if key.startswith("fmu."):
+        scenario.fmus[key[4:]] = ((scenario.path.parent / text).resolve(), where)
+        return
     if "." in key:
         if key.startswith("step."):
             scenario.steps[key[5:]] = Value(positive(parse_number(text, where, key), where, key), unit, where)
@@ -148,7 +154,7 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
         return
     if key not in KEYS:
         raise ScenarioError(f"{where}: unknown setting '{key}'{suggest(key, KEYS)}; settings are "
-                            f"{', '.join(KEYS)}, step.INSTANCE, instance.variable, grid.NAME and random.NAME")
+                            f"{', '.join(KEYS)}, step.INSTANCE, fmu.INSTANCE, instance.variable, grid.NAME and random.NAME")
     if key == "description":
         scenario.description = text
     elif key in ("stop_time", "output_interval"):
