@@ -163,6 +163,12 @@ fish_dimensions = st.fixed_dictionaries({
                  "controller.frequency": 2.2250738585e-313,        # a denormal frequency: found by hypothesis
                  "controller.undulation_angle": 0.0, "current.current_speed": 0.0,
                  "current.current_direction": 0.0})
+@example(values={"*.nose_length": 0.0625, "*.body_length": 0.25, "*.body_radius": 0.03125,
+                 "*.link_1_length": 0.03125, "*.link_2_length": 0.03125, "*.link_3_length": 0.03125,
+                 "*.link_4_length": 0.03125, "*.fin_span": 0.125, "*.fin_chord": 0.03125,
+                 "controller.frequency": 2.2250738585e-313,        # ... with the tail moving: the tip amplitude
+                 "controller.undulation_angle": 1.0, "current.current_speed": 0.0,   # was rate / omega = inf
+                 "current.current_direction": 0.0})
 def test_fish_drawn_from_the_documented_ranges_swim_60_s_with_finite_states(fmu_dir, values):
     scenario = load_scenario(REPO / "scenarios" / "forward.csv")
     scenario.series = []                          # the drawn frequency and angle, not the file's

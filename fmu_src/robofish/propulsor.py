@@ -246,11 +246,15 @@ def propulsion_output_values(z, nu_r, mean_force, frequency: float, tail_mass, c
     return out
 
 
+OMEGA_STILL = 1e-12      # rad/s: a slower beat (one cycle in 2e5 years) is a tail at rest
+
+
 @kernel
 def quadrature(signal: float, rate: float, omega: float) -> tuple[float, float]:
     """(amplitude, phase) of a sinusoid A sin(phase) at angular frequency omega [rad/s] from
-    its value and rate at one instant: exact for a pure sinusoid (A = |signal| if omega = 0)."""
-    if omega <= 0.0:
+    its value and rate at one instant: exact for a pure sinusoid (A = |signal| if omega is
+    below OMEGA_STILL: rate / omega would overflow for a subnormal frequency)."""
+    if omega < OMEGA_STILL:
         return abs(signal), 0.0
     return math.hypot(signal, rate / omega), math.atan2(signal, rate / omega)
 
