@@ -55,7 +55,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     mean, spread = np.array([0.0, 0.0, 1.0, 0.7]), np.array([0.5, 0.5, 0.5, 0.3])   # a straight swim to start
     elite = max(2, args.population // 4)
-    history, start, steps = [], time.perf_counter(), 0
+    history, start = [], time.perf_counter()
     seeds = list(range(args.episodes))
     start_score = float(np.mean([episode_return(env, mean, s) for s in seeds]))
     for generation in range(args.generations):
