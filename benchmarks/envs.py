@@ -3,9 +3,10 @@
     python benchmarks/envs.py [--steps 2000]
 
 Times `--steps` steps of RoboFish/Waypoint-v0 and RoboFish/Swim-v0 with a fixed gait
-(resetting when an episode ends), and, for comparison, the same number of 0.1 s steps of
-orchestrator.stepping.Simulation alone, alternated three times; prints the best of each
-and what one step costs. Writes nothing.
+(resetting when an episode ends), at the default coupling step (0.01 s) and at 0.025 s,
+and, for comparison, the same number of 0.1 s steps of orchestrator.stepping.Simulation
+alone, alternated three times; prints the best of each and what one step costs. Writes
+nothing.
 """
 from __future__ import annotations
 
@@ -47,7 +48,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
     steps = parser.parse_args().steps
-    envs = {name: gym.make(name) for name in ("RoboFish/Waypoint-v0", "RoboFish/Swim-v0")}
+    envs = {f"{name} at {h} s": gym.make(name, coupling_step=h)
+            for h in (0.01, 0.025) for name in ("RoboFish/Waypoint-v0", "RoboFish/Swim-v0")}
     sim = Simulation("forward", stop_time=60.0, parameters={"controller.mode": 0})
     best = {name: 0.0 for name in (*envs, "Simulation.step(0.1)")}
     for _ in range(3):
@@ -55,7 +57,7 @@ def main() -> None:
             best[name] = max(best[name], env_rate(env, steps))
         best["Simulation.step(0.1)"] = max(best["Simulation.step(0.1)"], simulation_rate(sim, steps))
     for name, rate in best.items():
-        print(f"{name:24s} {rate:7.0f} steps/s   {1e3 / rate:6.3f} ms a step")
+        print(f"{name:32s} {rate:7.0f} steps/s   {1e3 / rate:6.3f} ms a step")
     for env in envs.values():
         env.close()
     sim.close()

@@ -12,6 +12,10 @@ may be set (`current_speed` [m/s], `current_direction` [rad], `current_sigma` [m
 its Gauss-Markov variation); `reset(seed=...)` seeds the targets and the current's
 Gauss-Markov seed (a new seed reloads the FMUs, 0.5 s: the seed is a parameter fixed at
 initialisation; otherwise a reset restores the FMUs' states in under a millisecond).
+`coupling_step` [s] is the tail's and the body's communication step (default 0.01, the
+project's; it must divide 0.1): 0.025 runs about 1.8 times as fast, and the forward fish
+swims 0.8 % farther in 50 s (14.51 m against 14.39 m; 0.05: 4 % farther), a choice of
+speed over fidelity left to the user.
 
 Observations (float32, SI, clipped to bounds of 100 m, 5 m/s, 20 rad/s, pi rad): Waypoint-v0: the target in the body frame (x forward, y
 starboard) [m], surge, sway and yaw rate through the water [m/s, m/s, rad/s], the four
@@ -55,9 +59,14 @@ class _FishEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1.0 / CONTROL_PERIOD))}
 
     def __init__(self, render_mode: str | None = None, current_speed: float = 0.0,
-                 current_direction: float = math.pi / 2, current_sigma: float = 0.0, fmu_dir=None) -> None:
+                 current_direction: float = math.pi / 2, current_sigma: float = 0.0, coupling_step: float = 0.01,
+                 fmu_dir=None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        ticks = CONTROL_PERIOD / coupling_step if coupling_step > 0 else 0.0
+        if not (ticks >= 1 and abs(ticks - round(ticks)) < 1e-9):
+            raise ValueError(f"coupling_step must divide the control period {CONTROL_PERIOD} s, got {coupling_step!r}")
+        self._coupling_step = float(coupling_step)
         self.render_mode = render_mode
         self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
         self._current = {"current.current_speed": float(current_speed),
@@ -69,10 +78,12 @@ class _FishEnv(gym.Env):
 
     def _load(self, seed: int) -> Simulation:
         """The forward scenario in open loop; the controller, a relay of the action then,
-        steps at the control period (its outputs are the same, 7 % fewer calls' time)."""
+        steps at the control period (its outputs are the same, 7 % fewer calls' time), tail
+        and body at the coupling step."""
+        steps = {"controller": CONTROL_PERIOD, "body": self._coupling_step, "propulsion": self._coupling_step}
         return Simulation("forward", self._fmu_dir, stop_time=EPISODE + 10 * CONTROL_PERIOD,
                           parameters={"controller.mode": 0, "current.gm_seed": seed, **self._current},
-                          options=RunOptions(steps={"controller": CONTROL_PERIOD}))
+                          options=RunOptions(steps=steps, output_interval=CONTROL_PERIOD))
 
     def _restart(self, seed: int | None) -> None:
         """The fish back at its start; a new Gauss-Markov seed reloads the FMUs."""

@@ -18,6 +18,7 @@ value; an input the system connects cannot be set. Time moves on in whole base s
 """
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -62,6 +63,7 @@ class Simulation:
         self._sim = CoSimulation(system or fish_system(), scenario, Path(fmu_dir), options)
         self._tick = 0
         self._states: dict[str, object] = {}
+        self._setters: dict[str, object] = {}        # input name -> its checked setter (`set`)
         try:
             self._sim.start()
             for inst in self._sim.instance_list:       # the start, for reset
@@ -141,6 +143,11 @@ class Simulation:
         (over a scenario column that drives it); UserError for an output, a parameter, an
         input the system connects or a value outside the variable's range."""
         self._check_open()
+        setter = self._setters.get(name) or self._setter(name)
+        setter(float(value))
+
+    def _setter(self, name: str):
+        """The function that holds input `name` at a value, checked once here (`set`)."""
         sim = self._sim
         inst_name, _, var_name = name.partition(".")
         inst = sim.instances.get(inst_name)
@@ -149,21 +156,31 @@ class Simulation:
             raise UserError(f"set: '{name}' is not an input ({'no such variable' if var is None else var.causality})")
         if name in sim.driven:
             raise UserError(f"set: {name} is driven by {sim.driven[name]}")
-        check_range(var, float(value), f"set: {name}")
-        step = next(p for p in sim.plan if p.inst is inst)
+        low = -math.inf if var.min is None else float(var.min)
+        high = math.inf if var.max is None else float(var.max)
         scheduled = sim.scheduled_vrs[inst.name]
-        if var.valueReference in scheduled:
-            place = scheduled.index(var.valueReference)
-            held = dict(zip(step.held_at.tolist(), step.held_values.tolist()))
-            held[place] = float(value)
-            step.held_at = np.array(list(held), dtype=np.intp)
-            step.held_values = np.array(list(held.values()))
-            step.held = True
+        if var.valueReference in scheduled:          # over its column: held in the tick (master._StepPlan)
+            step = next(p for p in sim.plan if p.inst is inst)
+            slot = len(step.held_at)
+            step.held_at = np.append(step.held_at, scheduled.index(var.valueReference))
+            step.held_values = np.append(step.held_values, step.schedule[0][scheduled.index(var.valueReference)])
+
+            def hold(value: float) -> None:
+                if not low <= value <= high:
+                    check_range(var, value, f"set: {name}")
+                step.held_values[slot] = value
+                step.held = True
         else:
-            try:
-                inst.slave.setReal([var.valueReference], [float(value)])
-            except FMICallException:
-                raise RunError(f"set: {inst.name} refused {name} = {value!r}: {' '.join(inst.messages[-1:])}") from None
+            def hold(value: float) -> None:
+                if not low <= value <= high:
+                    check_range(var, value, f"set: {name}")
+                try:
+                    inst.slave.setReal([var.valueReference], [value])
+                except FMICallException:
+                    raise RunError(f"set: {inst.name} refused {name} = {value!r}: "
+                                   f"{' '.join(inst.messages[-1:])}") from None
+        self._setters[name] = hold
+        return hold
 
     # --- life -----------------------------------------------------------------------
     def reset(self) -> None:
@@ -174,6 +191,7 @@ class Simulation:
             inst.slave.setFMUstate(self._states[inst.name])
         for step in self._sim.plan:
             step.held, step.held_at, step.held_values = False, np.zeros(0, dtype=np.intp), np.zeros(0)
+        self._setters = {}
         np.copyto(self._sim.signal, self._start_signal)
         np.copyto(self._sim.published, self._start_published)
         self._tick = 0

@@ -48,3 +48,13 @@ def test_the_render_shows_the_fish_in_rgb(fmu_dir):
     assert image.dtype == np.uint8 and image.shape[2] == 3 and image.shape[0] >= 200
     assert (np.abs(image.astype(int) - [255, 127, 14]).sum(axis=2) < 60).any()     # the orange hull
     env.close()
+
+
+def test_a_coarser_coupling_step_is_a_choice_that_must_divide_the_control_period(fmu_dir):
+    with pytest.raises(ValueError, match="coupling_step must divide the control period 0.1 s"):
+        gym.make("RoboFish/Swim-v0", fmu_dir=fmu_dir, coupling_step=0.03)
+    fast = gym.make("RoboFish/Swim-v0", fmu_dir=fmu_dir, coupling_step=0.025)
+    assert fast.unwrapped.sim.base_step == 0.025
+    fast.reset(seed=0)
+    assert np.isfinite(fast.step(np.array([1.0, 0.7, 0.0], dtype=np.float32))[0]).all()
+    fast.close()
