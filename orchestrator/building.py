@@ -120,12 +120,15 @@ def patch_model_description(xml: bytes, ranges: dict[str, tuple[float | None, fl
     return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def _rewrite(fmu: Path, digest: str, kind: str, identifier: str | None = None) -> None:
+def _rewrite(fmu: Path, digest: str, kind: str, identifier: str | None = None,
+             ranges: dict[str, tuple[float | None, float | None]] | None = None) -> None:
     """Patch the model description of `fmu` (of FMU `kind`'s interface; its model
-    identifier `identifier`, default `kind`) in place and stamp the source hash."""
+    identifier `identifier`, default `kind`; the variables' `ranges`, default kind's) in
+    place and stamp the source hash."""
     with zipfile.ZipFile(fmu) as zin:
         members = {info.filename: zin.read(info) for info in zin.infolist()}
-    description = patch_model_description(members["modelDescription.xml"], parameter_ranges(kind))
+    description = patch_model_description(members["modelDescription.xml"],
+                                          parameter_ranges(kind) if ranges is None else ranges)
     members["modelDescription.xml"] = description
     members[HASH_NAME] = digest.encode()
     members = guard_members(members, ElementTree.fromstring(description).get("guid"), identifier or kind)
@@ -258,7 +261,8 @@ def build_controller(law: Path, out_dir: Path = DEFAULT_BUILD_DIR, name: str | N
         user_module.write_text(_renamed(text, digest[:12]))
         made = FmuBuilder.build_FMU(staged_script, dest=tmp, project_files=[*staged_files, user_module],
                                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        _rewrite(Path(made), digest, "FishController", name)
+        from robofish.interface import GAIT_COMMAND_RANGES     # the inputs' ranges; the class's parameters its own
+        _rewrite(Path(made), digest, "FishController", name, dict(GAIT_COMMAND_RANGES))
         shutil.move(str(made), target)
     problems = validation_problems(target)
     if problems:

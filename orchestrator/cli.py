@@ -329,6 +329,13 @@ def _listening_socket(host: str, port: int):
     return sock
 
 
+def command_info(args: argparse.Namespace) -> int:
+    from .info import render, variables
+    rows = variables(fish_system(), _fmu_dir(args), args.name, args.causality)
+    print(render(rows, args.json))
+    return 0
+
+
 def command_env(args: argparse.Namespace) -> int:
     from .hosts import export_lines
     print("\n".join(export_lines()))
@@ -458,6 +465,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a further host name the page may be reached at (e.g. the machine's name with --host 0.0.0.0)")
     gui.add_argument("--max-runs", type=int, help="runs at once (default: one per processor; 16 more may wait)")
     gui.set_defaults(func=command_gui)
+    info = sub.add_parser("info", help="the FMUs' variables: causality, type, unit, start, range, description")
+    info.add_argument("name", nargs="?", help="an instance (body), an FMU (FishBody) or an FMU file; default all")
+    info.add_argument("--causality", choices=("parameter", "input", "output", "local"), help="only these")
+    info.add_argument("--json", action="store_true", help="a JSON list of records instead of a table")
+    info.add_argument("--fmu-dir", help="the FMUs' folder (default: build/, built if out of date)")
+    info.set_defaults(func=command_info)
     env = sub.add_parser("env", help="print the shell lines a C/C++ host needs to load the FMUs")
     env.set_defaults(func=command_env)
     interop = sub.add_parser("interop", help="run the SSP in fmpy.ssp, ecospy, libcosimpy and the ecos program "

@@ -1,0 +1,47 @@
+"""`orchestrator info [NAME]`: the variables of the system's FMUs as their model
+descriptions declare them: instance, FMU, name, causality, type, unit, start, min, max
+and description, as a table or (`--json`) a list of records. NAME is an instance
+(`body`), an FMU (`FishBody`) or an FMU file; none: every instance of the system."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from .errors import UserError, suggest
+from .system import System
+
+FIELDS = ("instance", "fmu", "name", "causality", "type", "unit", "start", "min", "max", "description")
+
+
+def variables(system: System, fmu_dir: Path, name: str | None = None, causality: str | None = None) -> list[dict]:
+    """The variable records (FIELDS) of the FMUs NAME selects (module docstring)."""
+    if name is not None and Path(name).suffix == ".fmu":
+        sources = [("", Path(name))]
+    else:
+        sources = [(c.name, Path(fmu_dir) / f"{c.fmu}.fmu") for c in system.components
+                   if name is None or name in (c.name, c.fmu)]
+        if not sources:
+            known = [c.name for c in system.components] + [c.fmu for c in system.components]
+            raise UserError(f"info: no instance or FMU '{name}'{suggest(name, known)}; instances: "
+                            f"{', '.join(c.name for c in system.components)}")
+    rows = []
+    for instance, path in sources:
+        if not path.exists():
+            raise UserError(f"{path}: FMU not found")
+        md = read_model_description(str(path))
+        for v in md.modelVariables:
+            if causality is None or v.causality == causality:
+                rows.append(dict(zip(FIELDS, (instance, md.modelName, v.name, v.causality, v.type, v.unit or "",
+                                              v.start, v.min, v.max, v.description or ""))))
+    return rows
+
+
+def render(rows: list[dict], as_json: bool) -> str:
+    """The records as JSON or as a plain table (tabulate)."""
+    if as_json:
+        return json.dumps(rows, indent=1)
+    from tabulate import tabulate
+    return tabulate([[r[f] if r[f] is not None else "" for f in FIELDS] for r in rows], headers=FIELDS,
+                    tablefmt="plain", disable_numparse=True, maxcolwidths=[None] * 9 + [60])

@@ -1,0 +1,37 @@
+"""`orchestrator info`: the FMUs' variables as their model descriptions declare them."""
+from __future__ import annotations
+
+import json
+
+from orchestrator.building import REPO, build_controller
+from orchestrator.cli import main
+
+
+def test_info_lists_an_instances_parameters_with_units_ranges_and_descriptions(fmu_dir, capsys):
+    assert main(["info", "body", "--causality", "parameter", "--fmu-dir", str(fmu_dir)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[:4] == ["instance", "fmu", "name", "causality"]
+    row = next(line for line in lines if " body_radius " in line).split()
+    assert row[:6] == ["body", "FishBody", "body_radius", "parameter", "Real", "m"] and row[6] == "0.045"
+
+
+def test_info_as_json_covers_every_variable_of_an_fmu(fmu_dir, capsys):
+    assert main(["info", "FishController", "--json", "--fmu-dir", str(fmu_dir)]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    by_name = {r["name"]: r for r in rows}
+    assert by_name["mode"]["max"] == "5" and by_name["waypoints"]["type"] == "String"
+    assert by_name["tail_bias"]["causality"] == "output" and by_name["tail_bias"]["unit"] == "rad"
+
+
+def test_an_own_controllers_parameters_keep_their_own_ranges(fmu_dir, tmp_path, capsys):
+    fmu = build_controller(REPO / "examples" / "my_controller.py", tmp_path).path
+    assert main(["info", str(fmu), "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["bias_limit"]["min"] is None and rows["bias_limit"]["unit"] == "rad"   # not FishController's
+    assert rows["frequency"]["max"] == "10.0"                                        # the inputs' ranges
+
+
+def test_an_unknown_name_is_one_line_with_a_suggestion(fmu_dir, capsys):
+    assert main(["info", "boddy", "--fmu-dir", str(fmu_dir)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no instance or FMU 'boddy' (did you mean body?)" in err
