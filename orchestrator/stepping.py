@@ -63,7 +63,7 @@ class Simulation:
         self._sim = CoSimulation(system or fish_system(), scenario, Path(fmu_dir), options)
         self._tick = 0
         self._states: dict[str, object] = {}
-        self._setters: dict[str, object] = {}        # input name -> its checked setter (`set`)
+        self._setters: dict[str, tuple] = {}         # input name -> (writer, lowest, highest, variable) (`set`)
         try:
             self._sim.start()
             for inst in self._sim.instance_list:       # the start, for reset
@@ -143,11 +143,21 @@ class Simulation:
         (over a scenario column that drives it); UserError for an output, a parameter, an
         input the system connects or a value outside the variable's range."""
         self._check_open()
-        setter = self._setters.get(name) or self._setter(name)
-        setter(float(value))
+        value = float(value)
+        known = self._setters.get(name)
+        if known is None:                        # checked once, then bound (a few calls a control step)
+            var = self._input(name)
+            check_range(var, value, f"set: {name}")
+            low = -math.inf if var.min is None else float(var.min)
+            high = math.inf if var.max is None else float(var.max)
+            known = self._setters[name] = (self._writer(name, var), low, high, var)
+        write, low, high, var = known
+        if not (math.isfinite(value) and low <= value <= high):
+            check_range(var, value, f"set: {name}")
+        write(value)
 
-    def _setter(self, name: str):
-        """The function that holds input `name` at a value, checked once here (`set`)."""
+    def _input(self, name: str):
+        """The variable of the input `name`; UserError unless it is one the caller may set."""
         sim = self._sim
         inst_name, _, var_name = name.partition(".")
         inst = sim.instances.get(inst_name)
@@ -156,31 +166,31 @@ class Simulation:
             raise UserError(f"set: '{name}' is not an input ({'no such variable' if var is None else var.causality})")
         if name in sim.driven:
             raise UserError(f"set: {name} is driven by {sim.driven[name]}")
-        low = -math.inf if var.min is None else float(var.min)
-        high = math.inf if var.max is None else float(var.max)
+        return var
+
+    def _writer(self, name: str, var):
+        """The function that puts a checked value of input `name` in place: held over its
+        scenario column in the tick (master._StepPlan), or set in its FMU."""
+        sim = self._sim
+        inst = sim.instances[name.partition(".")[0]]
         scheduled = sim.scheduled_vrs[inst.name]
-        if var.valueReference in scheduled:          # over its column: held in the tick (master._StepPlan)
+        if var.valueReference in scheduled:
             step = next(p for p in sim.plan if p.inst is inst)
             slot = len(step.held_at)
             step.held_at = np.append(step.held_at, scheduled.index(var.valueReference))
-            step.held_values = np.append(step.held_values, step.schedule[0][scheduled.index(var.valueReference)])
+            step.held_values = np.append(step.held_values, math.nan)      # written before the next tick
 
             def hold(value: float) -> None:
-                if not low <= value <= high:
-                    check_range(var, value, f"set: {name}")
                 step.held_values[slot] = value
                 step.held = True
-        else:
-            def hold(value: float) -> None:
-                if not low <= value <= high:
-                    check_range(var, value, f"set: {name}")
-                try:
-                    inst.slave.setReal([var.valueReference], [value])
-                except FMICallException:
-                    raise RunError(f"set: {inst.name} refused {name} = {value!r}: "
-                                   f"{' '.join(inst.messages[-1:])}") from None
-        self._setters[name] = hold
-        return hold
+            return hold
+
+        def put(value: float) -> None:
+            try:
+                inst.slave.setReal([var.valueReference], [value])
+            except FMICallException:
+                raise RunError(f"set: {inst.name} refused {name} = {value!r}: {' '.join(inst.messages[-1:])}") from None
+        return put
 
     # --- life -----------------------------------------------------------------------
     def reset(self) -> None:

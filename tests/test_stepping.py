@@ -56,3 +56,16 @@ def test_bad_calls_are_refused_in_one_line(fmu_dir, call, message):
         sim.step_until(1.0)                                 # still usable
     with pytest.raises(UserError, match="closed"):
         sim.step()
+
+
+def test_a_refused_value_holds_nothing_and_an_infinite_one_is_refused(fmu_dir, tmp_path):
+    scenario = tmp_path / "steps.csv"
+    scenario.write_text("time [s],controller.frequency [Hz],controller.undulation_angle [deg]\n0,1.0,42\n0.5,2.0,42\n")
+    with Simulation(scenario, fmu_dir, stop_time=2.0) as sim:
+        with pytest.raises(UserError, match="is above its maximum"):
+            sim.set("controller.frequency", 50.0)                # refused before it is held
+        sim.set("controller.undulation_angle", 0.5)              # another input of the same FMU held
+        sim.step_until(1.0)
+        assert sim.get("controller.tail_frequency") == 2.0       # the column still drives the frequency
+        with pytest.raises(UserError, match="must be a finite number"):
+            sim.set("controller.bias", float("inf"))
