@@ -59,6 +59,7 @@ from .restoring import restoring_force
 MAX_HEADING_WINDOW = 10.0     # s: the longest yaw average (a 0.1 Hz tail beat)
 MODES = {0: "open loop", 1: "turn", 2: "zig-zag", 3: "heading hold", 4: "track", 5: "path"}
 WAYPOINT_FIELDS = ("north", "east", "depth", "speed")     # a waypoint's numbers [m, m, m, m/s]
+WAYPOINT_SIZE = len(WAYPOINT_FIELDS)                       # numbers a waypoint in the flattened path
 
 
 @dataclass(frozen=True)
@@ -89,8 +90,8 @@ class ControllerSettings(Checked):
     path_crab_gain: float = spec(1.0, "1", "path: share of the measured crab angle (the sideslip of the ground "
                                  "velocity) taken off the desired heading (0: the integral alone)", lo=0.0,
                                  hi=1.0, lo_open=False, hi_open=False)
-    path_acceptance_radius: float = spec(1.0, "m", "path: a waypoint is passed when the distance left along "
-                                         "its leg is below this, reached when the fish is within it", lo=0.0)
+    path_acceptance_radius: float = spec(1.0, "m", "path: a waypoint is reached when the fish is within this "
+                                         "of it (else passed once the fish is past it along its leg)", lo=0.0)
     path_stride: float = spec(0.336, "m", "path: distance swum per tail beat, the speed's feed-forward "
                               "frequency = speed / stride (0.336 m: the forward run at 1 Hz, 42 deg)", lo=0.0)
     path_speed_kp: float = spec(2.0, "1/m", "path: tail-beat frequency [Hz] per m/s of surge speed error",
@@ -126,7 +127,7 @@ class Controller:
         if mode not in MODES:
             raise ValueError(f"parameter mode must be one of {sorted(MODES)} "
                              f"({', '.join(f'{k} {v}' for k, v in MODES.items())}), got {mode}")
-        path = np.zeros((0, len(WAYPOINT_FIELDS))) if waypoints is None else np.asarray(waypoints, dtype=float)
+        path = np.zeros((0, WAYPOINT_SIZE)) if waypoints is None else np.asarray(waypoints, dtype=float)
         if mode == 5 and not len(path):
             raise ValueError("parameter waypoints must list at least one waypoint in mode 5 (path)")
         self.mode = mode
@@ -148,7 +149,7 @@ class Controller:
     @property
     def waypoints(self) -> int:
         """The number of waypoints the law follows (0 outside mode 5)."""
-        return self.path.size // len(WAYPOINT_FIELDS)
+        return self.path.size // WAYPOINT_SIZE
 
     @property
     def integral(self) -> np.ndarray:
@@ -224,6 +225,13 @@ def compensated_add(total: float, error: float, x: float) -> tuple[float, float]
 
 
 @kernel
+def beat_period(frequency: float) -> float:
+    """One tail-beat period [s] at `frequency` [Hz], at most MAX_HEADING_WINDOW (a tail at
+    rest or beating slower has no period to average over)."""
+    return 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
+
+
+@kernel
 def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> float:
     """Unwrapped yaw averaged over the last tail-beat period 1/frequency, at most
     MAX_HEADING_WINDOW (a tail at rest or beating slower has no period to average) [rad];
@@ -234,7 +242,7 @@ def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> f
     ring[(start + count) % capacity] = yaw
     count += 1
     total, compensation = compensated_add(state[TOTAL], state[TOTAL_ERROR], yaw)
-    period = 1.0 / frequency if frequency > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
+    period = beat_period(frequency)
     window = max(1, int(np.rint(period / dt)))
     while count > window:
         total, compensation = compensated_add(total, compensation, -ring[start])
@@ -283,18 +291,18 @@ def control_step(state, ring, path, inputs, t: float, dt: float, constants, out)
                 inputs[6], inputs[7]
         lookahead, kappa, radius, crab_gain = constants[PATH_CONSTANTS], constants[PATH_CONSTANTS + 1], \
             constants[PATH_CONSTANTS + 2], constants[PATH_CONSTANTS + 3]
-        period = 1.0 / beat if beat > 1.0 / MAX_HEADING_WINDOW else MAX_HEADING_WINDOW
+        period = beat_period(beat)
         state[SURGE_MEAN] += (inputs[6] - state[SURGE_MEAN]) * dt / (period + dt)     # over a tail beat
         state[SWAY_MEAN] += (inputs[7] - state[SWAY_MEAN]) * dt / (period + dt)
         crab = math.atan2(state[SWAY_MEAN], state[SURGE_MEAN]) if state[SURGE_MEAN] > 0.0 else 0.0
         cross_track = path_leg(state, path, inputs[0], inputs[1], radius)
-        if state[TARGET] < path.size // 4:
+        if state[TARGET] < path.size // WAYPOINT_SIZE:
             desired = state[LEG_DIRECTION] - math.atan((cross_track + kappa * state[Y_INT]) / lookahead) \
                 - crab_gain * crab
             state[Y_INT] += dt * lookahead * cross_track / (lookahead * lookahead
                                                             + (cross_track + kappa * state[Y_INT]) ** 2)
             bias = heading_bias(state, wrap_angle(desired - yaw), yaw, first, dt, kp, ki, kd, limit)
-            speed = path[4 * int(state[TARGET]) + 3]
+            speed = path[WAYPOINT_SIZE * int(state[TARGET]) + 3]
             if not math.isnan(speed):
                 frequency = speed_frequency(state, speed, dt, constants[PATH_CONSTANTS + 4:])
         else:
@@ -307,7 +315,7 @@ def control_step(state, ring, path, inputs, t: float, dt: float, constants, out)
     out[16] = cross_track
     out[17] = state[TARGET] + 1.0 if mode == 5 else 0.0
     out[18] = state[REACHED]
-    out[19] = path.size // 4
+    out[19] = path.size // WAYPOINT_SIZE
 
 
 @kernel
@@ -331,16 +339,16 @@ def path_leg(state, path, x: float, y: float, radius: float) -> float:
     `radius` [m] of it (reached: Fossen's circle of acceptance) or past it along the leg
     (missed), and sets state[LEG_DIRECTION] to the leg's direction pi_p [rad]. 0 once past
     the last."""
-    n = path.size // 4
+    n = path.size // WAYPOINT_SIZE
     k = int(state[TARGET])
     while k < n:
-        x0 = state[START_X] if k == 0 else path[4 * (k - 1)]
-        y0 = state[START_Y] if k == 0 else path[4 * (k - 1) + 1]
-        dx, dy = path[4 * k] - x0, path[4 * k + 1] - y0
+        x0 = state[START_X] if k == 0 else path[WAYPOINT_SIZE * (k - 1)]
+        y0 = state[START_Y] if k == 0 else path[WAYPOINT_SIZE * (k - 1) + 1]
+        dx, dy = path[WAYPOINT_SIZE * k] - x0, path[WAYPOINT_SIZE * k + 1] - y0
         length = math.hypot(dx, dy)
         direction = math.atan2(dy, dx) if length > 0.0 else state[LEG_DIRECTION]
         c, s = math.cos(direction), math.sin(direction)
-        reached = math.hypot(x - path[4 * k], y - path[4 * k + 1]) < radius
+        reached = math.hypot(x - path[WAYPOINT_SIZE * k], y - path[WAYPOINT_SIZE * k + 1]) < radius
         if not reached and (x - x0) * c + (y - y0) * s < length:
             state[TARGET], state[LEG_DIRECTION] = k, direction
             return -(x - x0) * s + (y - y0) * c
