@@ -231,7 +231,8 @@ def path(frame, summary: dict, out: Path) -> list[Path]:
     """Waypoint following: the waypoints, the legs between them and the track in a top view
     with the current's direction, and the cross-track error over time."""
     from robofish.controller import parse_waypoints
-    waypoints = parse_waypoints(str(summary.get("parameters", {}).get("controller.waypoints", "")))
+    parameters = summary.get("parameters", {})
+    waypoints = parse_waypoints(str(parameters.get("controller.waypoints", "")))
     fig, (top, error) = plt.subplots(2, 1, figsize=(8, 10), gridspec_kw={"height_ratios": [3, 1]})
     x, y = column(frame, "body.x"), column(frame, "body.y")
     legs_x, legs_y = np.concatenate([[x[0]], waypoints[:, 0]]), np.concatenate([[y[0]], waypoints[:, 1]])
@@ -241,10 +242,9 @@ def path(frame, summary: dict, out: Path) -> list[Path]:
     for i, (north, east) in enumerate(waypoints[:, :2], start=1):
         top.annotate(str(i), (east, north), xytext=(5, 5), textcoords="offset points", fontsize=8)
     top.plot(y[0], x[0], "go", label="start")
-    current = summary.get("parameters", {})
-    speed = float(current.get("current.current_speed", 0.0))
+    speed = float(parameters.get("current.current_speed", 0.0))
     if speed > 0.0:
-        direction = float(current.get("current.current_direction", math.pi / 2))
+        direction = float(parameters.get("current.current_direction", math.pi / 2))
         top.annotate(f"current {speed:.2f} m/s", xy=(0.85 + 0.08 * math.sin(direction), 0.1 + 0.08 * math.cos(direction)),
                      xytext=(0.85, 0.1), xycoords="axes fraction", textcoords="axes fraction", ha="center",
                      fontsize=8, arrowprops=dict(arrowstyle="->"))
