@@ -118,7 +118,7 @@ class _Camera:
         return np.column_stack([col, row]) * SUPERSAMPLE
 
 
-def _bottom(look: Look, rng: np.random.Generator) -> np.ndarray:
+def bottom_image(look: Look, rng: np.random.Generator) -> np.ndarray:
     """The static bottom: flat grey plus a smooth gravel-like texture."""
     base = np.full((look.height, look.width), BOTTOM_GREY)
     if look.texture > 0:
@@ -129,7 +129,7 @@ def _bottom(look: Look, rng: np.random.Generator) -> np.ndarray:
     return base
 
 
-def _illumination(look: Look, t: float, duration: float) -> np.ndarray:
+def illumination(look: Look, t: float, duration: float) -> np.ndarray:
     """Gain over the frame at time t: slow global change and a drifting left-right gradient."""
     if look.lighting_drift == 0:
         return np.ones((1, 1))
@@ -167,41 +167,49 @@ class Scene:
             "fps": look.fps, "start_s": float(self.times[0]), "look": asdict(look)}
 
     def _cover(self, i: int) -> np.ndarray:
-        """Fraction of each pixel the fish covers in frame i: the silhouette filled at
-        SUPERSAMPLE x resolution in its bounding box only, then averaged down."""
-        look = self.look
-
+        """Fraction of each pixel the fish covers in frame i."""
         def place(xb, yb):
             return self.camera(*fishdraw.to_ned(xb, yb, self.north[i], self.east[i], self.psi[i]))
-        polygons = silhouette(self.fish, self.theta[i], place)
-        every = np.vstack(polygons)
-        x0 = max(0, int(every[:, 0].min() // SUPERSAMPLE) - 1)
-        y0 = max(0, int(every[:, 1].min() // SUPERSAMPLE) - 1)
-        x1 = min(look.width, int(every[:, 0].max() // SUPERSAMPLE) + 2)
-        y1 = min(look.height, int(every[:, 1].max() // SUPERSAMPLE) + 2)
-        cover = np.zeros((look.height, look.width))
-        if x1 <= x0 or y1 <= y0:
-            return cover
-        patch = np.zeros(((y1 - y0) * SUPERSAMPLE, (x1 - x0) * SUPERSAMPLE), np.uint8)
-        offset = np.array([x0, y0]) * SUPERSAMPLE
-        for polygon in polygons:
-            cv2.fillPoly(patch, [np.round(polygon - offset).astype(np.int32)], 255)
-        cover[y0:y1, x0:x1] = cv2.resize(patch, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA) / 255.0
-        return cover
+        return cover(silhouette(self.fish, self.theta[i], place), self.look.width, self.look.height)
 
     def frames(self):
         """Yield (time [s], grey uint8 frame) for every frame of the window."""
-        look, times = self.look, self.times
-        rng = np.random.default_rng(look.seed)
-        bottom = _bottom(look, rng)
+        times = self.times
+        rng = np.random.default_rng(self.look.seed)
+        bottom = bottom_image(self.look, rng)
         for i, t in enumerate(times):
-            cover = self._cover(i)
-            image = (bottom * (1 - cover) + FISH_GREY * cover) * _illumination(look, t - times[0], times[-1] - times[0])
-            if look.blur > 0:
-                image = cv2.GaussianBlur(image, (0, 0), look.blur)
-            if look.noise > 0:
-                image = image + rng.normal(0.0, look.noise, image.shape)
-            yield t, np.clip(np.round(image), 0, 255).astype(np.uint8)
+            yield t, shade(self._cover(i), bottom, self.look, t - times[0], times[-1] - times[0], rng)
+
+
+def cover(polygons: list[np.ndarray], width: int, height: int) -> np.ndarray:
+    """Fraction of each pixel of a width x height frame inside the polygons (given in
+    SUPERSAMPLE x pixel coordinates): filled at that resolution in their bounding box
+    only, then averaged down."""
+    every = np.vstack(polygons)
+    x0 = max(0, int(every[:, 0].min() // SUPERSAMPLE) - 1)
+    y0 = max(0, int(every[:, 1].min() // SUPERSAMPLE) - 1)
+    x1 = min(width, int(every[:, 0].max() // SUPERSAMPLE) + 2)
+    y1 = min(height, int(every[:, 1].max() // SUPERSAMPLE) + 2)
+    out = np.zeros((height, width))
+    if x1 <= x0 or y1 <= y0:
+        return out
+    patch = np.zeros(((y1 - y0) * SUPERSAMPLE, (x1 - x0) * SUPERSAMPLE), np.uint8)
+    offset = np.array([x0, y0]) * SUPERSAMPLE
+    for polygon in polygons:
+        cv2.fillPoly(patch, [np.round(polygon - offset).astype(np.int32)], 255)
+    out[y0:y1, x0:x1] = cv2.resize(patch, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA) / 255.0
+    return out
+
+
+def shade(fish_cover: np.ndarray, bottom: np.ndarray, look: Look, t: float, duration: float,
+          rng: np.random.Generator) -> np.ndarray:
+    """One grey uint8 frame: the fish (FISH_GREY) over the bottom, lit, blurred, noisy."""
+    image = (bottom * (1 - fish_cover) + FISH_GREY * fish_cover) * illumination(look, t, duration)
+    if look.blur > 0:
+        image = cv2.GaussianBlur(image, (0, 0), look.blur)
+    if look.noise > 0:
+        image = image + rng.normal(0.0, look.noise, image.shape)
+    return np.clip(np.round(image), 0, 255).astype(np.uint8)
 
 
 def write_video(path: Path, frames, fps: float, size: tuple[int, int]) -> int:
