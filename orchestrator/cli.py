@@ -8,6 +8,7 @@
     orchestrator animate RUN_DIR [--view top|3d] [--format gif|mp4] [--fps F]
     orchestrator list
     orchestrator analyze-video VIDEO [--out DIR] [--fps F] [--scale PX_PER_M] [--roi x,y,w,h]
+                               [--pivot-fraction P] [--preparation auto|free|head-fixed]
                                [--emit-scenario FILE.csv] [--overlay-video]
     orchestrator render-video RUN_DIR [--out FILE] [--size WxH] [--scale PX_PER_M] [--noise S] ...
     orchestrator sweep SCENARIO.csv [--grid INST.VAR=START:STOP:N]... [--random INST.VAR=DIST]...
@@ -188,9 +189,14 @@ def command_analyze_video(args: argparse.Namespace) -> int:
     from .video.analyze import Settings, analyze, emit_scenario
     start = time.perf_counter()
     out = Path(args.out) if args.out else Path("runs") / "video" / Path(args.video.rstrip("/")).stem.replace("*", "")
-    settings = Settings(head_fraction=args.head_fraction, pivot_fraction=args.pivot_fraction)
-    if not (0 < settings.head_fraction < settings.pivot_fraction < 1):
-        raise UserError("need 0 < --head-fraction < --pivot-fraction < 1")
+    settings = Settings(head_fraction=args.head_fraction, pivot_fraction=args.pivot_fraction,
+                        head_fixed={"auto": None, "free": False, "head-fixed": True}[args.preparation])
+    for name, value in (("--head-fraction", args.head_fraction), ("--pivot-fraction", args.pivot_fraction)):
+        if value is not None and not 0 < value < 1:
+            raise UserError(f"{name} must be a fraction of the length between 0 and 1, got {value:g}")
+    if args.head_fraction and args.pivot_fraction and args.head_fraction >= args.pivot_fraction:
+        raise UserError(f"--head-fraction {args.head_fraction:g} must be smaller than --pivot-fraction "
+                        f"{args.pivot_fraction:g} (the head is rigid, the tail bends behind it)")
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {out}: is a file; name a folder for the analysis")
     if args.emit_scenario and Path(args.emit_scenario).is_dir():
@@ -204,17 +210,30 @@ def command_analyze_video(args: argparse.Namespace) -> int:
         print(f"warning: no fish in frames {report['frames_without_fish']}", file=sys.stderr)
     for limit in report["limits"]:
         print(f"warning: not reliable: {limit}", file=sys.stderr)
-    unc = report["undulation_angle_sem_deg"]
-    print(f"tail-beat frequency {report['tail_beat_frequency_hz']:.3f} +- "
-          f"{report['tail_beat_frequency_uncertainty_hz']:.3f} Hz over {report['cycles']} cycles; "
-          f"undulation angle {report['undulation_angle_deg']:.1f}" + (f" +- {unc:.1f}" if unc else "") + " deg; "
-          f"tail amplitude {report['tail_amplitude_px']:.1f} px"
-          + (f" = {report['tail_amplitude_m']:.3f} m" if args.scale else ""))
+    print(_video_headline(report, args.scale))
+    for n, bout in enumerate(report["bouts"] if len(report["bouts"]) > 1 else [], 1):
+        print(f"  bout {n}: {bout['start_s']:.2f}-{bout['end_s']:.2f} s, {bout['cycles']} cycles"
+              + (f", {bout['tail_beat_frequency_hz']:.2f} Hz, {bout['undulation_angle_deg']:.1f} deg"
+                 if bout["cycles"] else "") + ("" if bout["counted"] else " (not counted: under 2 cycles)"))
     print(f"{report['frames']} frames ({report['duration_s']:.1f} s of video) analysed in {wall:.1f} s -> {out}")
     if args.emit_scenario:
         length = report.get("body_length_m")
         print(f"scenario: {emit_scenario(Path(args.emit_scenario), report, args.video, length)}")
     return 0
+
+
+def _video_headline(report: dict, scale: float | None) -> str:
+    """The analysis in one line: the headline figures, or the estimate marked as not reliable."""
+    figures = report if report["reliable"] else report["unreliable_estimates"]
+    unc = figures["undulation_angle_sem_deg"]
+    cycles = report["cycles"] if report["reliable"] else sum(b["cycles"] for b in report["bouts"])
+    line = (f"tail-beat frequency {figures['tail_beat_frequency_hz']:.3f} +- "
+            f"{figures['tail_beat_frequency_uncertainty_hz']:.3f} Hz over {cycles} cycles; "
+            f"undulation angle {figures['undulation_angle_deg']:.1f}" + (f" +- {unc:.1f}" if unc else "") + " deg "
+            f"from {report['settings']['pivot_fraction']:.2f} of the length; tail amplitude "
+            + (f"{figures['tail_amplitude_px'] / scale:.3f} m" if scale else f"{figures['tail_amplitude_px']:.1f} px")
+            + f"; {report['preparation']}")
+    return line if report["reliable"] else "estimate only (not reliable): " + line
 
 
 def command_render_video(args: argparse.Namespace) -> int:
@@ -411,10 +430,14 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--fps", type=float, help="frame rate [1/s] (needed for image sequences)")
     video.add_argument("--scale", type=float, help="image scale [px/m]: adds metres and speeds")
     video.add_argument("--roi", help="analyse only this rectangle x,y,w,h [px]")
-    video.add_argument("--head-fraction", type=float, default=0.45,
-                       help="rigid head segment that defines the body axis [fraction of length] (default 0.45)")
-    video.add_argument("--pivot-fraction", type=float, default=2.0 / 3.0,
-                       help="where the tail angle is measured from [fraction of length] (default 0.667)")
+    video.add_argument("--head-fraction", type=float, default=None,
+                       help="rigid head segment that defines the body axis [fraction of length] "
+                            "(default: 0.8 x the bending point, at most 0.45)")
+    video.add_argument("--pivot-fraction", type=float, default=None,
+                       help="where the tail angle is measured from [fraction of length] "
+                            "(default: the bending point found in the footage)")
+    video.add_argument("--preparation", choices=("auto", "free", "head-fixed"), default="auto",
+                       help="free-swimming or head-restrained fish (default: head-fixed when the snout keeps still)")
     video.add_argument("--emit-scenario", help="write a scenario CSV driving the virtual fish as measured")
     video.add_argument("--max-pixels", type=int, default=MAX_PIXELS,
                        help=f"largest frame (or --roi) analysed, in pixels (default {MAX_PIXELS}: 4K)")

@@ -12,7 +12,7 @@ import pytest
 
 from orchestrator.cli import main
 from orchestrator.scenario import load_scenario
-from orchestrator.video.analyze import analyze
+from orchestrator.video.analyze import Settings, analyze
 from orchestrator.video.kinematics import despike, peak_to_peak, spectral_frequency
 from orchestrator.video.render import Look, render_video
 
@@ -28,6 +28,7 @@ CASES = [
     (3.0, 80, dict(noise=8, blur=1.0, texture=10)),
 ]
 START = 2.0      # s: after the tail's start-up
+ROBOT_JOINT = 2.0 / 3.0     # the default robot's first tail joint [fraction of the length]
 
 
 def _scenario(path, frequency, angle, stop):
@@ -65,7 +66,10 @@ def _duration(run_dir, frequency):
 def test_analysis_recovers_frequency_and_undulation_angle(swim_run, tmp_path, frequency, angle, look):
     run_dir = swim_run(frequency, angle)
     video, truth = render_video(run_dir, tmp_path / "footage.mp4", Look(**look), START, _duration(run_dir, frequency))
-    report = analyze(str(video), tmp_path / "analysis", scale=truth["scale_px_per_m"])
+    # the robot's first joint (its rigid hull's skeleton bends toward the tail: the bending
+    # point found in its footage is not the joint, so it is given, as --pivot-fraction does)
+    report = analyze(str(video), tmp_path / "analysis", scale=truth["scale_px_per_m"],
+                     settings=Settings(pivot_fraction=ROBOT_JOINT))
     print(f"{frequency} Hz {angle} deg {look}: frequency {report['tail_beat_frequency_hz']:.3f} "
           f"(true {truth['tail_beat_frequency_hz']:.3f}), angle {report['undulation_angle_deg']:.2f} "
           f"(true {truth['undulation_angle_deg']:.2f}), fish {truth['fish_length_px']:.0f} px")
@@ -85,7 +89,7 @@ def test_outputs_image_sequence_and_emitted_scenario(swim_run, tmp_path, fmu_dir
     out = tmp_path / "analysis"
     scenario = tmp_path / "from_video.csv"
     code = main(["analyze-video", str(frames / "*.png"), "--fps", "25", "--scale", str(truth["scale_px_per_m"]),
-                 "--out", str(out), "--emit-scenario", str(scenario)])
+                 "--out", str(out), "--emit-scenario", str(scenario), "--pivot-fraction", str(ROBOT_JOINT)])
     assert code == 0
     report = json.loads((out / "kinematics.json").read_text())
     for key in ("tail_beat_frequency_hz", "undulation_angle_deg", "tail_amplitude_px", "tail_amplitude_m",
@@ -204,10 +208,12 @@ def test_a_clip_of_one_cycle_is_flagged_and_gives_no_scenario(swim_run, tmp_path
     video, _ = render_video(swim_run(1.0, 45), tmp_path / "fish.mp4", Look(), START, 3.0)
     clip = _write(tmp_path / "clip.mp4", _frames_of(video)[:30])              # 1.2 s: one beat
     out = tmp_path / "analysis"
-    assert main(["analyze-video", str(clip), "--out", str(out)]) == 0
+    assert main(["analyze-video", str(clip), "--out", str(out), "--pivot-fraction", str(ROBOT_JOINT)]) == 0
     err = capsys.readouterr().err
     assert "warning: not reliable: only 1 whole tail-beat cycle in 30 frames (1.20 s): at least 2 are needed" in err
     report = json.loads((out / "kinematics.json").read_text())
-    assert report["reliable"] is False and report["limits"] and report["cycles"] == 1
-    assert main(["analyze-video", str(clip), "--out", str(out), "--emit-scenario", str(tmp_path / "s.csv")]) == 2
+    assert report["reliable"] is False and report["limits"] and report["bouts"][0]["cycles"] == 1
+    assert report["tail_beat_frequency_hz"] is None and report["unreliable_estimates"]["tail_beat_frequency_hz"] > 0
+    assert main(["analyze-video", str(clip), "--out", str(out), "--emit-scenario", str(tmp_path / "s.csv"),
+                 "--pivot-fraction", str(ROBOT_JOINT)]) == 2
     assert "no scenario from" in capsys.readouterr().err and not (tmp_path / "s.csv").exists()

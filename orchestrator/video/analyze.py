@@ -2,11 +2,15 @@
 kinematics, and from those to a scenario that drives the virtual fish.
 
 Pipeline: frames (frames.py) -> background model and fish mask (segment.py) ->
-midline, head first (midline.py) -> per-frame measures and cycle figures
-(kinematics.py). The head is the wider end (`orient`). Writes into the output folder:
-kinematics.json, midline.csv (units in the header), tail_signal.png, spectrum.png,
-contact_sheet.png (the detected outline, midline, head, axis, joint and tip on 12
-frames) and, on request, overlay.mp4.
+midline, head first (midline.py) -> per-frame measures (kinematics.py), first with the
+head's axis from the front FIRST_HEAD_FRACTION: the tail tip's signal gives the swim
+bouts (bouts.py) and the bouts' lateral envelope the bending point; then measured
+again from the bending point -> each bout's cycle figures and the overall figures.
+The head is the wider end (`orient`); a snout that keeps still marks a head-fixed
+preparation (no swimming speed). Writes into the output folder: kinematics.json,
+midline.csv (units in the header), tail_signal.png (bouts shaded), spectrum.png,
+contact_sheet.png (the detected outline, midline, head, axis, bending point and tip on
+12 frames) and, on request, overlay.mp4.
 """
 from __future__ import annotations
 
@@ -17,28 +21,34 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.signal import detrend
 
 from ..errors import UserError
 from ..rundir import atomic_write
 from . import MAX_PIXELS
 from .frames import Footage, open_footage
-from .kinematics import cycle_figures, measure, swimming_speed
+from .bouts import MIN_CYCLES, Bout, bout_figures, find_bouts
+from .kinematics import bending_point, despike, measure, spectral_frequency, swimming_speed
 from .midline import Midline, find_midline, head_first_score
-from .segment import Blob, background_model, fish_mask
+from .segment import Blob, Finder, background_model
 
 POINTS = 21
 MAX_MISSING = 0.5
 WIDTH_CLEAR = 0.15
 BYTES_PER_PIXEL = 130         # measured: a 7680x4320 clip peaked at 4.2 GB
-MIN_CYCLES = 2                # whole tail-beat cycles for a frequency and an angle worth reporting
 SAMPLES_PER_CYCLE = 4         # frames per tail-beat cycle below which the frame rate cannot resolve it
+FIRST_HEAD_FRACTION = 0.3     # the head's axis before the bending point is known: the front 30 %
+MAX_HEAD_FRACTION = 0.45      # the head's axis from at most this much of the front
+HEAD_FIXED_SPREAD = 0.05      # snout moving less than this (of the length, 5-95 % range): head-fixed
 
 
 @dataclass(frozen=True)
 class Settings:
-    """Analysis choices (fractions of the fish's midline length from the snout)."""
-    head_fraction: float = 0.45         # anterior body taken as rigid
-    pivot_fraction: float = 2.0 / 3.0    # the first tail joint of the default robotic carp
+    """Analysis choices (fractions of the fish's midline length from the snout); None:
+    found from the footage."""
+    head_fraction: float | None = None   # the front taken as rigid for the body axis (0.8 x the bending point)
+    pivot_fraction: float | None = None  # where the tail angle is measured from (the bending point found)
+    head_fixed: bool | None = None       # a head-restrained preparation (the snout keeps still)
     background_window_s: float = 10.0
 
 
@@ -64,10 +74,11 @@ def _ranges(indices: list[int]) -> str:
 
 def track(footage: Footage, roi, settings: Settings) -> Track:
     """Mask, midline (not yet oriented) and centroid of the fish in every frame."""
-    background = background_model(footage.frames(roi), footage.count, footage.fps, settings.background_window_s)
+    background = background_model(footage, roi, settings.background_window_s)
+    find = Finder(background)
     masks, lines, centroids = [], [], []
     for i, frame in enumerate(footage.frames(roi)):
-        mask = fish_mask(frame, background.at(i))
+        mask = find(i, frame)
         line = find_midline(mask, POINTS) if mask is not None else None
         masks.append(mask if line is not None else None)
         lines.append(line)
@@ -110,9 +121,93 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
             roi: tuple[int, int, int, int] | None = None, settings: Settings = Settings(),
             overlay_video: bool = False, max_pixels: int = MAX_PIXELS) -> dict:
     """Analyse the footage at `source`; write the outputs into `out_dir`; return kinematics.json's
-    content, whose `limits` say why its figures are not to be trusted (`reliable` false):
-    fewer than MIN_CYCLES whole cycles, or fewer than SAMPLES_PER_CYCLE frames a cycle."""
+    content, whose `limits` say why it gives no headline figures (`reliable` false): no
+    bout of MIN_CYCLES whole cycles, or fewer than SAMPLES_PER_CYCLE frames a cycle."""
     footage = open_footage(source, fps)
+    _check(footage, source, scale, roi, max_pixels)
+    result = track(footage, roi, settings)
+    lines = orient(result.lines)
+    valid = [i for i, line in enumerate(lines) if line is not None]
+    times = np.array(valid, dtype=float) / footage.fps
+    length_px = float(np.median([lines[i].length for i in valid]))
+    arc = np.linspace(0.0, 1.0, POINTS)
+
+    def measured(head_fraction: float, pivot_fraction: float):
+        ms = [measure(result.masks[i], lines[i], head_fraction, pivot_fraction) for i in valid]
+        return (ms, np.array([m.tip_lateral for m in ms]), np.array([m.tail_angle for m in ms]),
+                np.array([m.lateral for m in ms]))
+
+    head_fraction = settings.head_fraction or FIRST_HEAD_FRACTION
+    for _ in range(3):          # the head's axis from in front of the bending point, found with that axis
+        _, tip, _, lateral = measured(head_fraction, 0.5)
+        rough = spectral_frequency(detrend(despike(tip)), footage.fps)[0] if len(tip) > 3 else 1.0
+        spans = find_bouts(tip, rough, footage.fps) or [(0, len(tip))]     # none: the beats decide
+        active = np.concatenate([np.arange(first, last) for first, last in spans])
+        pivot_found, envelope = bending_point(lateral[active], arc)
+        fitting = settings.head_fraction or min(MAX_HEAD_FRACTION, 0.8 * (settings.pivot_fraction or pivot_found))
+        if abs(fitting - head_fraction) < 0.02:
+            break
+        head_fraction = fitting
+    pivot = settings.pivot_fraction or pivot_found
+    measures, tip, angle, lateral = measured(head_fraction, pivot)
+    bouts = bout_figures(times, tip, angle, lateral, footage.fps, spans)
+    if all(b.cycles is None for b in bouts):
+        raise UserError(f"too few frames for one tail beat: no bout of {len(valid)} frames holds two upward zero "
+                        "crossings of the tail angle")
+    heads = np.array([lines[i].points[0] for i in valid])
+    head_fixed = settings.head_fixed if settings.head_fixed is not None else bool(
+        np.max(np.percentile(heads, 95, axis=0) - np.percentile(heads, 5, axis=0)) < HEAD_FIXED_SPREAD * length_px)
+    speed, speed_sem = swimming_speed(times, np.array([result.centroids[i] for i in valid]))
+    report = {
+        "source": str(source), "frames": footage.count, "frames_with_fish": len(valid),
+        "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None]),
+        "fps": footage.fps, "duration_s": footage.count / footage.fps,
+        "frame_size_px": [footage.width, footage.height], "roi_px": list(roi) if roi else None,
+        "preparation": "head-fixed" if head_fixed else "free-swimming",
+        "settings": {"head_fraction": head_fraction, "pivot_fraction": pivot,
+                     "background_window_s": settings.background_window_s},
+        "bending_point_fraction": pivot_found,
+        "bending_point_envelope_px": [float(v) for v in envelope],
+        **_headline(bouts, length_px),
+        "body_length_px": length_px,
+        "swimming_speed_px_s": None if head_fixed else speed,
+        "swimming_speed_sem_px_s": None if head_fixed else speed_sem,
+        "scale_px_per_m": scale,
+        "bouts": [_bout_entry(b, times, result.centroids, valid, head_fixed) for b in bouts],
+    }
+    report["limits"] = _limits(bouts, report["tail_beat_frequency_hz"] or _any_frequency(bouts), footage.fps,
+                               len(valid))
+    report["reliable"] = not report["limits"]
+    if not report["reliable"]:
+        report["unreliable_estimates"] = {key: report[key] for key in HEADLINE}
+        report.update({key: None for key in HEADLINE})
+    if scale is not None:
+        _to_metres(report, scale)
+        for entry in report["bouts"]:
+            _to_metres(entry, scale)
+        if speed is not None and not head_fixed:
+            report["swimming_speed_body_lengths_s"] = speed / length_px
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    by_frame = dict(zip(valid, measures))
+    _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, by_frame, footage.fps, scale)
+    from .figures import contact_sheet, overlay, signal_figures
+    signal_figures(out_dir, times, tip, angle, bouts, report, scale)
+    contact_sheet(out_dir / "contact_sheet.png", footage, roi, result.masks, lines, by_frame)
+    if overlay_video:
+        overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
+    text = json.dumps(report, indent=2)
+    atomic_write(out_dir / "kinematics.json", lambda tmp: tmp.write_text(text))
+    return report
+
+
+HEADLINE = ("tail_beat_frequency_hz", "tail_beat_frequency_uncertainty_hz", "tail_beat_frequency_zero_crossing_hz",
+            "undulation_angle_deg", "undulation_angle_sem_deg", "tail_amplitude_px", "tail_amplitude_sem_px",
+            "body_wavelength_px", "body_wave_speed_px_s")
+
+
+def _check(footage: Footage, source: str, scale, roi, max_pixels: int) -> None:
+    """UserError for an roi outside the frame, a bad scale or frames too large."""
     if roi is not None:
         x, y, w, h = roi
         if x < 0 or y < 0 or w < 16 or h < 16 or x + w > footage.width or y + h > footage.height:
@@ -126,68 +221,76 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
                         f"{max_pixels / 1e6:.1f} Mpx analysed at once (about {BYTES_PER_PIXEL} bytes a pixel, "
                         f"{width * height * BYTES_PER_PIXEL / 1e9:.1f} GB here): give --roi around the fish, or "
                         "--max-pixels to raise the bound")
-    result = track(footage, roi, settings)
-    lines = orient(result.lines)
-    valid = [i for i, line in enumerate(lines) if line is not None]
-    times = np.array(valid, dtype=float) / footage.fps
-    measures = [measure(result.masks[i], lines[i], settings.head_fraction, settings.pivot_fraction) for i in valid]
-    tip = np.array([m.tip_lateral for m in measures])
-    angle = np.array([m.tail_angle for m in measures])
-    lateral = np.array([m.lateral for m in measures])
-    length_px = float(np.median([lines[i].length for i in valid]))
-    cycles = cycle_figures(times, tip, angle, lateral, footage.fps)
-    wavelength_px, wavelength_sem = cycles.wavelength_px, cycles.wavelength_sem_px
-    if wavelength_px is not None:
-        wavelength_px, wavelength_sem = wavelength_px * length_px, wavelength_sem * length_px
-    speed, speed_sem = swimming_speed(times, np.array([result.centroids[i] for i in valid]))
-    report = {
-        "source": str(source), "frames": footage.count, "frames_with_fish": len(valid),
-        "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None]),
-        "fps": footage.fps, "duration_s": footage.count / footage.fps,
-        "frame_size_px": [footage.width, footage.height], "roi_px": list(roi) if roi else None,
-        "settings": {"head_fraction": settings.head_fraction, "pivot_fraction": settings.pivot_fraction,
-                     "background_window_s": settings.background_window_s},
-        "cycles": cycles.cycles,
-        "tail_beat_frequency_hz": cycles.frequency_spectral_hz,
-        "tail_beat_frequency_uncertainty_hz": cycles.frequency_uncertainty_hz,
-        "tail_beat_frequency_zero_crossing_hz": cycles.frequency_zero_crossing_hz,
-        "tail_beat_frequency_zero_crossing_sem_hz": cycles.frequency_zero_crossing_sem_hz,
-        "undulation_angle_deg": cycles.undulation_angle_deg,
-        "undulation_angle_sem_deg": cycles.undulation_angle_sem_deg,
-        "tail_amplitude_px": cycles.tail_amplitude_px, "tail_amplitude_sem_px": cycles.tail_amplitude_sem_px,
-        "body_length_px": length_px,
-        "body_wavelength_px": wavelength_px, "body_wavelength_sem_px": wavelength_sem,
-        "body_wave_speed_px_s": None if wavelength_px is None else wavelength_px * cycles.frequency_spectral_hz,
-        "swimming_speed_px_s": speed, "swimming_speed_sem_px_s": speed_sem,
-        "scale_px_per_m": scale,
+
+
+def _headline(bouts: list[Bout], length_px: float) -> dict:
+    """The overall figures: cycle-weighted means over the counted bouts (over every bout
+    with a beat when none counts: an estimate), standard errors combined as
+    sqrt(sum w^2 se^2) / sum w."""
+    counted = [b for b in bouts if b.counted] or [b for b in bouts if b.cycles is not None]
+    weights = np.array([b.cycles.cycles for b in counted], dtype=float)
+
+    def combined(name):
+        values = [getattr(b.cycles, name) for b in counted]
+        if not counted or any(v is None for v in values):
+            return None
+        return float(np.sqrt(np.dot(weights ** 2, np.square(values))) / weights.sum())
+    def weighted(name):
+        values = [getattr(b.cycles, name) for b in counted]
+        return None if not counted or any(v is None for v in values) else float(np.dot(weights, values) / weights.sum())
+    wavelength = weighted("wavelength_px")
+    frequency = weighted("frequency_spectral_hz")
+    return {
+        "cycles": int(sum(b.cycles.cycles for b in bouts if b.counted)),
+        "bouts_counted": sum(b.counted for b in bouts),
+        "tail_beat_frequency_hz": frequency,
+        "tail_beat_frequency_uncertainty_hz": combined("frequency_uncertainty_hz"),
+        "tail_beat_frequency_zero_crossing_hz": weighted("frequency_zero_crossing_hz"),
+        "undulation_angle_deg": weighted("undulation_angle_deg"),
+        "undulation_angle_sem_deg": combined("undulation_angle_sem_deg"),
+        "tail_amplitude_px": weighted("tail_amplitude_px"),
+        "tail_amplitude_sem_px": combined("tail_amplitude_sem_px"),
+        "body_wavelength_px": None if wavelength is None else wavelength * length_px,
+        "body_wave_speed_px_s": None if wavelength is None or frequency is None else wavelength * length_px * frequency,
     }
-    report["limits"] = _limits(cycles.cycles, cycles.frequency_spectral_hz, footage.fps, footage.count)
-    report["reliable"] = not report["limits"]
-    if scale is not None:
-        for key in [k for k in report if k.endswith(("_px", "_px_s")) and k not in ("frame_size_px", "roi_px")]:
-            value = report[key]
-            report[key.replace("_px", "_m")] = None if value is None else value / scale
-        report["swimming_speed_body_lengths_s"] = speed / length_px
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    by_frame = dict(zip(valid, measures))
-    _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, by_frame, footage.fps, scale)
-    from .figures import contact_sheet, overlay, signal_figures
-    signal_figures(out_dir, times, tip, angle, cycles, report)
-    contact_sheet(out_dir / "contact_sheet.png", footage, roi, result.masks, lines, by_frame)
-    if overlay_video:
-        overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
-    text = json.dumps(report, indent=2)
-    atomic_write(out_dir / "kinematics.json", lambda tmp: tmp.write_text(text))
-    return report
 
 
-def _limits(cycles: int, frequency: float | None, fps: float, frames: int) -> list[str]:
-    """Why the measured frequency and angle cannot be trusted (empty if they can)."""
+def _bout_entry(bout: Bout, times, centroids, valid, head_fixed: bool) -> dict:
+    c = bout.cycles
+    span = slice(bout.first, bout.last)
+    entry = {"start_s": float(times[bout.first]), "end_s": float(times[bout.last - 1]),
+             "duration_s": float(times[bout.last - 1] - times[bout.first]), "frames": bout.last - bout.first,
+             "cycles": 0 if c is None else c.cycles, "counted": bout.counted,
+             "tail_beat_frequency_hz": None if c is None else c.frequency_spectral_hz,
+             "tail_beat_frequency_zero_crossing_hz": None if c is None else c.frequency_zero_crossing_hz,
+             "undulation_angle_deg": None if c is None else c.undulation_angle_deg,
+             "tail_amplitude_px": None if c is None else c.tail_amplitude_px}
+    if not head_fixed:
+        entry["swimming_speed_px_s"] = swimming_speed(times[span], np.array([centroids[i] for i in valid[span]]))[0]
+    return entry
+
+
+def _to_metres(record: dict, scale: float) -> None:
+    """Adds the metre twin of every *_px and *_px_s value [m, m/s] of `record`."""
+    for key in [k for k in record if k.endswith(("_px", "_px_s")) and k not in ("frame_size_px", "roi_px")]:
+        value = record[key]
+        record[key.replace("_px", "_m")] = (None if value is None else [v / scale for v in value]
+                                            if isinstance(value, list) else value / scale)
+
+
+def _any_frequency(bouts: list[Bout]) -> float | None:
+    values = [b.cycles.frequency_spectral_hz for b in bouts if b.cycles is not None]
+    return float(np.median(values)) if values else None
+
+
+def _limits(bouts: list[Bout], frequency: float | None, fps: float, frames: int) -> list[str]:
+    """Why the video gives no headline figures (empty if it does)."""
     limits = []
-    if cycles < MIN_CYCLES:
-        limits.append(f"only {cycles} whole tail-beat cycle{'s' if cycles != 1 else ''} in {frames} frames "
-                      f"({frames / fps:.2f} s): at least {MIN_CYCLES} are needed")
+    if not any(b.counted for b in bouts):
+        most = max(0 if b.cycles is None else b.cycles.cycles for b in bouts)
+        where = f"{frames} frames ({frames / fps:.2f} s)" if len(bouts) == 1 else f"any of its {len(bouts)} bouts"
+        limits.append(f"only {most} whole tail-beat cycle{'s' if most != 1 else ''} in {where}: "
+                      f"at least {MIN_CYCLES} are needed")
     if frequency is not None and frequency > 0 and fps / frequency < SAMPLES_PER_CYCLE:
         limits.append(f"{fps:g} frames a second give {fps / frequency:.1f} frames a cycle at {frequency:.3g} Hz: "
                       f"at least {SAMPLES_PER_CYCLE} are needed")

@@ -15,37 +15,45 @@ from ..rundir import atomic_write
 GREEN, RED, BLUE, YELLOW, MAGENTA = (60, 200, 60), (40, 40, 230), (230, 120, 30), (30, 220, 230), (220, 60, 220)
 
 
-def signal_figures(out_dir: Path, times, tip, angle, cycles, report: dict) -> None:
-    """tail_signal.png and spectrum.png."""
+def signal_figures(out_dir: Path, times, tip, angle, bouts, report: dict, scale: float | None = None) -> None:
+    """tail_signal.png (the tail tip and tail angle over the clip, bouts shaded, their
+    beats' upward zero crossings) and spectrum.png (of the longest bout)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    unit, factor = ("m", 1.0 / scale) if scale else ("px", 1.0)
     fig, (a, b) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
-    a.plot(times, tip, lw=1)
-    a.set_ylabel("tail-tip lateral [px]")
+    a.plot(times, tip * factor, lw=1)
+    a.set_ylabel(f"tail-tip lateral [{unit}]")
     b.plot(times, np.degrees(angle), lw=1)
-    for level in (-1, 1):
-        b.axhline(level * report["undulation_angle_deg"] + np.degrees(angle.mean()), color="k", ls=":", lw=0.8)
-    for t in cycles.crossings:
+    for bout in bouts:
         for ax in (a, b):
-            ax.axvline(t, color="0.8", lw=0.6)
+            ax.axvspan(times[bout.first], times[bout.last - 1], color="tab:green" if bout.counted else "0.6",
+                       alpha=0.15, lw=0)
+        for t in ([] if bout.cycles is None else bout.cycles.crossings):
+            for ax in (a, b):
+                ax.axvline(t, color="0.75", lw=0.6)
     b.set_ylabel("tail angle [deg]")
     b.set_xlabel("time [s]")
-    a.set_title(f"{report['tail_beat_frequency_hz']:.3f} Hz, undulation angle {report['undulation_angle_deg']:.1f} deg, "
-                f"{cycles.cycles} cycles (grey: upward zero crossings)")
+    headline = (f"{report['tail_beat_frequency_hz']:.3f} Hz, undulation angle {report['undulation_angle_deg']:.1f} deg, "
+                f"{report['cycles']} cycles" if report["reliable"] else "not reliable: " + "; ".join(report["limits"]))
+    a.set_title(f"{headline}\n{len(bouts)} bout(s): green counted, grey too short; lines: upward zero crossings",
+                fontsize=9)
     fig.tight_layout()
     atomic_write(out_dir / "tail_signal.png", lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
-    freqs, spectrum = cycles.spectrum
+    longest = max((bout for bout in bouts if bout.cycles is not None), key=lambda bout: bout.last - bout.first)
+    freqs, spectrum = longest.cycles.spectrum
+    peak = longest.cycles.frequency_spectral_hz
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot(freqs, spectrum / spectrum.max(), lw=1)
-    ax.axvline(report["tail_beat_frequency_hz"], color="r", ls="--", lw=0.8)
-    ax.set_xlim(0, min(freqs[-1], 6 * report["tail_beat_frequency_hz"]))
+    ax.axvline(peak, color="r", ls="--", lw=0.8)
+    ax.set_xlim(0, min(freqs[-1], 6 * peak))
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("|tail-tip spectrum| [1]")
-    ax.set_title(f"spectral peak {report['tail_beat_frequency_hz']:.3f} Hz, "
-                 f"zero crossings {report['tail_beat_frequency_zero_crossing_hz']:.3f} Hz")
+    ax.set_title(f"longest bout ({times[longest.first]:.2f}-{times[longest.last - 1]:.2f} s): spectral peak "
+                 f"{peak:.3f} Hz, zero crossings {longest.cycles.frequency_zero_crossing_hz:.3f} Hz", fontsize=9)
     fig.tight_layout()
     atomic_write(out_dir / "spectrum.png", lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
@@ -53,7 +61,7 @@ def signal_figures(out_dir: Path, times, tip, angle, cycles, report: dict) -> No
 
 def annotate(frame: np.ndarray, mask, line, m) -> np.ndarray:
     """A colour copy of `frame` with the outline (green), midline (red), head (blue),
-    body axis (yellow), tail joint and tip (magenta); `m` is the frame's FrameMeasure."""
+    body axis (yellow), bending point to tip (magenta); `m` is the frame's FrameMeasure."""
     image = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
     if line is None:
         cv2.putText(image, "no fish", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.6, RED, 1)
@@ -70,13 +78,6 @@ def annotate(frame: np.ndarray, mask, line, m) -> np.ndarray:
     return image
 
 
-def _frame_at(footage, roi, indices):
-    wanted = set(indices)
-    for i, frame in enumerate(footage.frames(roi)):
-        if i in wanted:
-            yield i, frame
-
-
 def contact_sheet(path: Path, footage, roi, masks, lines, measures: dict, tiles: int = 12) -> None:
     """12 frames spread over the video, each cropped around the fish, annotated;
     `measures` maps the frames with a fish to their FrameMeasure."""
@@ -84,7 +85,7 @@ def contact_sheet(path: Path, footage, roi, masks, lines, measures: dict, tiles:
     picks = [valid[int(k)] for k in np.linspace(0, len(valid) - 1, min(tiles, len(valid)))]
     size = 200
     sheet = np.full((size * 3, size * 4, 3), 255, np.uint8)
-    for n, (i, frame) in enumerate(_frame_at(footage, roi, picks)):
+    for n, (i, frame) in enumerate(footage.frames(roi, wanted=set(picks).__contains__)):
         image = annotate(frame, masks[i], lines[i], measures[i])
         centre = lines[i].points.mean(axis=0)
         half = int(max(0.75 * lines[i].length, 40))
@@ -95,6 +96,8 @@ def contact_sheet(path: Path, footage, roi, masks, lines, measures: dict, tiles:
         cv2.putText(tile, f"frame {i}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
         r, c = divmod(n, 4)
         sheet[r * size:(r + 1) * size, c * size:(c + 1) * size] = tile
+        if n + 1 == len(picks):
+            break                       # the rest of the video is not needed
     atomic_write(path, lambda tmp: cv2.imwrite(str(tmp), sheet))
 
 

@@ -4,6 +4,7 @@ sequence (a folder of images, or a glob pattern), as grey frames, any number of 
 from __future__ import annotations
 
 import glob
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,28 +29,36 @@ class Footage:
     height: int
     fps: float
 
-    def frames(self, roi: tuple[int, int, int, int] | None = None) -> Iterator[np.ndarray]:
-        """Every frame, grey uint8, cropped to roi (x, y, w, h) if given."""
+    def frames(self, roi: tuple[int, int, int, int] | None = None, wanted=None) -> Iterator[np.ndarray]:
+        """Every frame, grey uint8, cropped to roi (x, y, w, h) if given; with `wanted`
+        (a test of the frame index) only those, as (index, frame): the others of a video
+        are decoded but not converted (grab), those of a sequence not read."""
         crop = (slice(None), slice(None)) if roi is None else (slice(roi[1], roi[1] + roi[3]),
                                                                slice(roi[0], roi[0] + roi[2]))
         if self.video is not None:
             capture = cv2.VideoCapture(str(self.video))
             try:
-                while True:
+                for i in itertools.count():
+                    if wanted is not None and not wanted(i):
+                        if not capture.grab():
+                            return
+                        continue
                     ok, image = capture.read()
                     if not ok:
                         return
-                    yield _grey(image)[crop]
+                    yield _grey(image)[crop] if wanted is None else (i, _grey(image)[crop])
             finally:
                 capture.release()
-        for path in self.images:
+        for i, path in enumerate(self.images):
+            if wanted is not None and not wanted(i):
+                continue
             image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
             if image is None:
                 raise UserError(f"{path}: not a readable image")
             if image.shape != (self.height, self.width):
                 raise UserError(f"{path}: the image is {image.shape[1]}x{image.shape[0]} px, the sequence's first "
                                 f"{self.width}x{self.height} px: every frame must have the same size")
-            yield image[crop]
+            yield image[crop] if wanted is None else (i, image[crop])
 
 
 def _grey(image: np.ndarray) -> np.ndarray:

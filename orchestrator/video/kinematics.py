@@ -219,3 +219,29 @@ def swimming_speed(times: np.ndarray, centroids: np.ndarray) -> tuple[float, flo
     speed = math.hypot(*speeds)
     se = math.sqrt(sum(v * (c / speed) ** 2 for v, c in zip(variances, speeds))) if speed > 0 else 0.0
     return speed, se
+
+
+def bending_point(lateral: np.ndarray, arc: np.ndarray, powers=(1.0, 2.0), onset: float = 0.25) -> tuple[float, np.ndarray]:
+    """Where the body starts to bend [fraction of the length], and the envelope: the
+    standard deviation over the frames of each midline point's lateral displacement
+    from the head's axis, `lateral` (frames, points) at arc fractions `arc`. Fitted by
+    least squares as noise + c max(0, s - p)^q over p (steps of 0.005 L) and q in
+    `powers` (a hinge grows linearly, a bend that starts smoothly as the square), on
+    the onset only: from the first point within 5 % of the envelope's range above its
+    least (in front of it the head's end wobbles) to the first point behind that past
+    `onset` of the range (further back the wave and a rigid fin change the growth)."""
+    envelope = np.std(lateral - lateral.mean(axis=0), axis=0)
+    floor = float(envelope[:int(0.9 * len(envelope))].min())
+    span = float(envelope.max()) - floor
+    first = int(np.argmax(envelope <= floor + 0.05 * span))
+    last = first + int(np.argmax(envelope[first:] > floor + onset * span))
+    arc_fit, env_fit = arc[first:last + 1], envelope[first:last + 1]
+    best = (math.inf, 0.5)
+    for p in np.arange(0.1, 0.9, 0.005):
+        for q in powers:
+            design = np.column_stack([np.ones_like(arc_fit), np.maximum(0.0, arc_fit - p) ** q])
+            coef, *_ = np.linalg.lstsq(design, env_fit, rcond=None)
+            residual = float(np.sum((design @ coef - env_fit) ** 2))
+            if coef[1] > 0 and residual < best[0]:
+                best = (residual, float(p))
+    return best[1], envelope

@@ -1,6 +1,10 @@
-"""The fish's midline from its mask: skeleton, its longest path, extended to the
-outline at both ends, smoothed and resampled by arc length; the local width from the
-distance transform (used to tell the head, the wider end, from the tail)."""
+"""The fish's midline from its mask: skeleton, its longest path, cut at each end at the
+last fork of the skeleton within END of the length (else TRIM from the end) and
+continued straight to the outline: a skeleton forks into the lobes of a forked fin and
+wanders at a blunt snout, while the continuation of the body's own line meets the
+fin's centre, the fork, and the snout's tip; smoothed and resampled by arc length; the
+local width from the distance transform (used to tell the head, the wider end, from
+the tail)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -13,6 +17,8 @@ from skimage.morphology import skeletonize
 
 from .segment import Blob
 
+TRIM = 0.02     # of the skeleton's path cut at an end without a fork
+END = 0.25      # of the skeleton's path at each end where a fork is cut off
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
@@ -76,6 +82,22 @@ def _extend(path: np.ndarray, mask: np.ndarray, reach: int = 6) -> np.ndarray:
     return np.vstack([path, *extra]) if extra else path
 
 
+def _trimmed(path: np.ndarray, skeleton: np.ndarray) -> np.ndarray:
+    """The path cut at each end: at the fork (a skeleton pixel with 3 or more
+    neighbours) nearest that end within END of the arc length, else TRIM from the end;
+    kept whole if fewer than 5 points would be left."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    padded = np.pad(skeleton.astype(np.uint8), 1)
+    rows, cols = path[:, 0].astype(int) + 1, path[:, 1].astype(int) + 1
+    neighbours = sum(padded[rows + dr, cols + dc] for dr, dc in NEIGHBOURS)
+    fork = neighbours >= 3
+    head_forks = np.nonzero(fork & (s <= END * s[-1]))[0]
+    tail_forks = np.nonzero(fork & (s >= (1 - END) * s[-1]))[0]
+    start = head_forks[0] if len(head_forks) else int(np.searchsorted(s, TRIM * s[-1]))
+    stop = tail_forks[-1] + 1 if len(tail_forks) else int(np.searchsorted(s, (1 - TRIM) * s[-1], side="right"))
+    return path[start:stop] if stop - start >= 5 else path
+
+
 def _resample(path: np.ndarray, n: int) -> np.ndarray:
     """n points equally spaced in arc length along `path` (after a light smoothing)."""
     if len(path) >= 7:
@@ -94,7 +116,7 @@ def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     skeleton = skeletonize(crop)
     if skeleton.sum() < 3:
         return None
-    path = _longest_path(skeleton)
+    path = _trimmed(_longest_path(skeleton), skeleton)
     path = _extend(_extend(path, crop)[::-1], crop)[::-1]
     rc = _resample(path, n)
     distance = cv2.distanceTransform(crop.astype(np.uint8), cv2.DIST_L2, 3)

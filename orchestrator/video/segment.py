@@ -5,21 +5,30 @@ bottom, told apart by a first median model) of frames sampled over a sliding win
 (default 10 s), each frame first divided by its own median grey level, so that a slow
 change of the illumination cancels and a textured bottom (static) drops out; before
 differencing, a frame's illumination is also matched to the background's by a smooth
-quadratic gain (`relit`), for light that drifts unevenly over the frame. A dark
-fish that covers a pixel in up to 85 % of the samples (a slow fish) is not in it. Foreground: |frame - background|
-(both normalised), smoothed, above a threshold set from the image noise (5 robust
-standard deviations, at least 5 % of the median grey), closed morphologically, holes
-filled; the fish is the largest connected component (no opening: it would cut the
-thin caudal fin, and the largest component already drops the noise specks).
+quadratic gain (`relit`), for light that drifts unevenly over the frame. A dark fish
+that covers a pixel in up to 85 % of the samples (a slow fish) is not in it. A fish
+that keeps still for longer (resting, or held by the head) is in it: `repair` finds it
+there by its local contrast (darker than the bottom's local maximum over a square
+wider than a fish, hysteresis thresholds at 2 and 5 robust standard deviations) and
+paints the bottom back in from around it (Telea's inpainting). Foreground:
+|frame - background| (both normalised), smoothed, above a threshold set from the image
+noise (5 robust standard deviations, at least 5 % of the median grey), closed
+morphologically, holes filled; the fish is the largest connected component (no
+opening: it would cut the thin caudal fin, and the largest component already drops the
+noise specks). After the first detection only a box around the last one is searched
+(`Finder`), the whole frame again when the fish is lost or touches the box's edge.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 SAMPLES_PER_WINDOW = 25
+MAX_BACKGROUNDS = 48      # background images held for a clip (each frame-sized, float32)
+REPAIR_SIZE = 151         # px: the largest square the local contrast of a still fish is taken over
 PERCENTILE = 85        # of the samples, for a dark fish (15 for a light one)
 MIN_AREA_PX = 40
 PAD = 2                # px of margin around the fish's bounding box
@@ -73,39 +82,96 @@ def normalised(frame: np.ndarray) -> np.ndarray:
     return frame.astype(np.float32) * (1.0 / max(_median(frame), 1.0))
 
 
-def background_model(frames, count: int, fps: float, window_s: float = 10.0) -> Background:
-    """Sliding-window median background from the frame iterator `frames` (count frames)."""
+def _centres(count: int, window: int) -> np.ndarray:
+    """Frames the background images are made for: every quarter window, at most
+    MAX_BACKGROUNDS over the clip (memory bounded for long clips)."""
+    if count <= window:
+        return np.array([count / 2.0])
+    spacing = max(1, window // 4, int(math.ceil((count - window) / (MAX_BACKGROUNDS - 1))))
+    return np.arange(window / 2, count - window / 2 + 1, spacing, dtype=float)
+
+
+def background_model(footage, roi, window_s: float = 10.0) -> Background:
+    """Sliding-window percentile background of the footage (frames.Footage) in `roi`,
+    its sampled frames read once; only the samples of one window are held at a time."""
+    count, fps = footage.count, footage.fps
     window = max(3, int(round(window_s * fps)))
     stride = max(1, window // SAMPLES_PER_WINDOW)
-    indices, samples = [], []
-    for i, frame in enumerate(frames):
-        if i % stride == 0:
-            indices.append(i)
-            samples.append(normalised(frame))
-    indices = np.asarray(indices)
-    stack = np.stack(samples)
-    if count <= window:
-        centres = np.array([count / 2.0])
-        groups = [np.ones(len(indices), bool)]
-    else:
-        centres = np.arange(window / 2, count - window / 2 + 1, max(1, window // 4), dtype=float)
-        groups = [np.abs(indices - c) <= window / 2 for c in centres]
-    median = Background(centres, [np.median(stack[g], axis=0) for g in groups])
-    dark = fish_is_dark(stack, indices, median)
-    level = 100 - PERCENTILE if not dark else PERCENTILE
-    return Background(centres, [np.percentile(stack[g], level, axis=0).astype(np.float32) for g in groups], dark)
+    centres = _centres(count, window)
+    half = window / 2 if len(centres) > 1 else float("inf")
+    samples: list[tuple[int, np.ndarray]] = []
+    images, dark, next_centre = [], None, 0
+
+    def emit() -> None:
+        nonlocal dark, next_centre
+        c = centres[next_centre]
+        group = np.stack([image for i, image in samples if abs(i - c) <= half])
+        if dark is None:
+            dark = fish_is_dark(group)
+        image = np.percentile(group, PERCENTILE if dark else 100 - PERCENTILE, axis=0).astype(np.float32)
+        images.append(repair(image, dark))
+        next_centre += 1
+        while samples and next_centre < len(centres) and samples[0][0] < centres[next_centre] - half:
+            samples.pop(0)
+
+    for i, frame in footage.frames(roi, wanted=lambda i: i % stride == 0):
+        samples.append((i, normalised(frame)))
+        while next_centre < len(centres) and i + stride > centres[next_centre] + half:
+            emit()
+    while next_centre < len(centres):
+        emit()
+    return Background(centres, images, bool(dark))
 
 
-def fish_is_dark(stack: np.ndarray, indices: np.ndarray, median: Background) -> bool:
-    """Whether the fish is darker than the bottom: the sign of the difference inside
-    the largest differing blob of a few samples (majority vote)."""
+def fish_is_dark(stack: np.ndarray) -> bool:
+    """Whether the fish is darker than the bottom: the sign of the difference from the
+    samples' median inside the largest differing blob of a few samples (majority vote);
+    with no difference (a fish that keeps still), the sign of the strongest local
+    contrast of the median."""
+    median = np.median(stack, axis=0)
     votes = []
     for k in np.linspace(0, len(stack) - 1, min(7, len(stack))).astype(int):
-        diff = stack[k] - median.at(indices[k])
-        blob = fish_mask(None, median.at(indices[k]), diff=diff)
+        diff = stack[k] - median
+        blob = fish_mask(None, median, diff=diff)
         if blob is not None:
             votes.append(float(blob.values(diff).mean()) < 0)
-    return not votes or np.mean(votes) >= 0.5
+    if votes:
+        return np.mean(votes) >= 0.5
+    kernel = _square(median.shape)
+    darker = cv2.morphologyEx(median, cv2.MORPH_CLOSE, kernel) - median
+    lighter = median - cv2.morphologyEx(median, cv2.MORPH_OPEN, kernel)
+    return float(darker.max()) >= float(lighter.max())
+
+
+def _square(shape: tuple[int, int]) -> np.ndarray:
+    """A square wider than a fish seen whole in the frame: half the frame's smaller side
+    (odd, at most REPAIR_SIZE px)."""
+    size = min(REPAIR_SIZE, min(shape) // 2) | 1
+    return cv2.getStructuringElement(cv2.MORPH_RECT, (size, size))
+
+
+def repair(background: np.ndarray, dark: bool) -> np.ndarray:
+    """The background with a fish that kept still in it painted over by the bottom
+    around it; unchanged where nothing fish-like stands out of its surroundings."""
+    op = cv2.MORPH_CLOSE if dark else cv2.MORPH_OPEN
+    contrast = np.abs(cv2.morphologyEx(background, op, _square(background.shape)) - background)
+    contrast = cv2.GaussianBlur(contrast, (5, 5), 1.0)
+    level = _median(contrast)
+    noise = 1.4826 * _median(np.abs(contrast - level))
+    high = contrast > max(level + 5.0 * noise, 0.05)
+    if not high.any():
+        return background
+    low = (contrast > level + 2.0 * noise).astype(np.uint8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(low, connectivity=8)
+    seeded = np.unique(labels[high])
+    keep = [k for k in seeded if k > 0 and stats[k, cv2.CC_STAT_AREA] >= MIN_AREA_PX]
+    if not keep:
+        return background
+    parked = cv2.dilate(np.isin(labels, keep).astype(np.uint8), _CLOSE)
+    scale = 10000.0                             # inpainting works on 8 or 16 bits: normalised grey x 1e4
+    image = np.clip(background * scale, 0, 65535).astype(np.uint16)
+    painted = cv2.inpaint(image, parked, 5, cv2.INPAINT_TELEA).astype(np.float32) / scale
+    return np.where(parked > 0, painted, background).astype(np.float32)
 
 
 _CLOSE = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
@@ -133,10 +199,16 @@ def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarra
     return image / np.maximum(surface, 1e-3)
 
 
-def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray | None = None) -> Blob | None:
+def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray | None = None,
+              box: tuple[int, int, int, int] | None = None) -> Blob | None:
     """The fish in `frame` (or given its normalised difference from the background), or
-    None when nothing fish-sized differs."""
-    diff = relit(normalised(frame), background) - background if diff is None else diff
+    None when nothing fish-sized differs; only inside `box` (x0, y0, x1, y1) if given."""
+    x0, y0 = (box[0], box[1]) if box is not None else (0, 0)
+    if diff is None:
+        gain = 1.0 / max(_median(frame), 1.0)            # normalised by the whole frame's median grey
+        if box is not None:
+            frame, background = frame[box[1]:box[3], box[0]:box[2]], background[box[1]:box[3], box[0]:box[2]]
+        diff = relit(frame.astype(np.float32) * gain, background) - background
     diff = cv2.GaussianBlur(np.abs(diff), (5, 5), 1.0)
     level = _median(diff)
     noise = 1.4826 * _median(np.abs(diff - level))
@@ -150,9 +222,40 @@ def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray
         return None
     x, y, w, h = (int(stats[largest, k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH,
                                                     cv2.CC_STAT_HEIGHT))
-    x0, y0 = max(0, x - PAD), max(0, y - PAD)
-    mask = (labels[y0:y + h + PAD, x0:x + w + PAD] == largest).astype(np.uint8)
+    cx, cy = max(0, x - PAD), max(0, y - PAD)
+    mask = (labels[cy:y + h + PAD, cx:x + w + PAD] == largest).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)   # fills holes
-    return Blob(x0, y0, filled)
+    return Blob(cx + x0, cy + y0, filled)
+
+
+class Finder:
+    """The fish frame after frame: searched in a box around its last bounding box (a
+    body length of margin), the whole frame at the start and when the fish is lost or
+    reaches the box's edge (the first detection, and after it swam out of the box)."""
+
+    def __init__(self, background: Background):
+        self.background = background
+        self.last: Blob | None = None
+
+    def __call__(self, index: int, frame: np.ndarray) -> Blob | None:
+        background = self.background.at(index)
+        if self.last is not None:
+            h, w = self.last.crop.shape
+            margin = max(h, w, 16)
+            box = (max(0, self.last.x0 - margin), max(0, self.last.y0 - margin),
+                   min(frame.shape[1], self.last.x0 + w + margin), min(frame.shape[0], self.last.y0 + h + margin))
+            blob = fish_mask(frame, background, box=box)
+            if blob is not None and not _touches(blob, box, frame.shape):
+                self.last = blob
+                return blob
+        self.last = fish_mask(frame, background)
+        return self.last
+
+
+def _touches(blob: Blob, box: tuple[int, int, int, int], shape: tuple[int, int]) -> bool:
+    """Whether the blob reaches an edge of the box that is not the frame's edge."""
+    h, w = blob.crop.shape
+    return ((blob.x0 <= box[0] and box[0] > 0) or (blob.y0 <= box[1] and box[1] > 0)
+            or (blob.x0 + w >= box[2] and box[2] < shape[1]) or (blob.y0 + h >= box[3] and box[3] < shape[0]))
