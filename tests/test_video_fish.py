@@ -21,7 +21,7 @@ CASES = {
         tail_start=0.45, fin="rounded", length=70, bouts=((0.5, 2.0), (3.0, 4.5)), duration=5.5, look=Look(fps=60)),
     "tail at 30 %, truncate, 150 px, head-fixed, 200 fps": Swimmer(
         tail_start=0.3, fin="truncate", length=150, head_fixed=True, bouts=((0.5, 1.8), (2.5, 3.8)),
-        look=Look(fps=200, noise=3)),
+        look=Look(fps=200, width=320, height=240, noise=3)),
     "larva: tail at 30 %, 60 px, 25 Hz bouts, 500 fps": Swimmer(
         tail_start=0.3, length=60, frequency=25, amplitude=60, fin="rounded", width=0.12,
         bouts=((0.2, 0.45), (0.8, 1.05)), duration=1.3, speed=3, look=Look(fps=500, width=320, height=240, noise=3)),
@@ -36,13 +36,26 @@ CASES = {
 ANGLE_TOLERANCE = {"tail at 65 %, rounded, 120 px, steady, 30 fps": 7.0}
 
 
+@pytest.fixture(scope="module")
+def analysed(tmp_path_factory):
+    """analysed(name) -> (video, its analysis) of CASES[name], made once."""
+    cache = {}
+
+    def make(name):
+        if name not in cache:
+            fish, folder = CASES[name], tmp_path_factory.mktemp("clip")
+            video = folder / "clip.mp4"
+            write_video(video, frames(fish), fish.look.fps, (fish.look.width, fish.look.height))
+            cache[name] = video, analyze(str(video), folder / "analysis")
+        return cache[name]
+    return make
+
+
 @pytest.mark.parametrize("name", list(CASES))
-def test_recovers_frequency_angle_bouts_and_bending_point(tmp_path, name):
+def test_recovers_frequency_angle_bouts_and_bending_point(analysed, name):
     fish = CASES[name]
-    video = tmp_path / "clip.mp4"
-    write_video(video, frames(fish), fish.look.fps, (fish.look.width, fish.look.height))
     true = truth(fish)
-    report = analyze(str(video), tmp_path / "analysis")
+    _, report = analysed(name)
     print(f"{name}: {report['tail_beat_frequency_hz']:.3f} Hz ({true['tail_beat_frequency_hz']}), "
           f"{report['undulation_angle_deg']:.1f} deg ({true['undulation_angle_deg']:.1f}), bending point "
           f"{report['bending_point_fraction']:.3f} ({true['pivot_fraction']:.3f}), {report['preparation']}")
@@ -60,10 +73,8 @@ def test_recovers_frequency_angle_bouts_and_bending_point(tmp_path, name):
         assert found["counted"] and abs(found["tail_beat_frequency_hz"] - fish.frequency) <= 0.03 * fish.frequency
 
 
-def test_scale_puts_every_length_in_metres(tmp_path):
-    fish = CASES["tail at 45 %, rounded, 70 px, two bouts, 60 fps"]
-    video = tmp_path / "clip.mp4"
-    write_video(video, frames(fish), fish.look.fps, (fish.look.width, fish.look.height))
+def test_scale_puts_every_length_in_metres(analysed, tmp_path):
+    video, _ = analysed("tail at 45 %, rounded, 70 px, two bouts, 60 fps")
     out = tmp_path / "analysis"
     assert main(["analyze-video", str(video), "--out", str(out), "--scale", "700"]) == 0
     report = json.loads((out / "kinematics.json").read_text())
@@ -74,11 +85,8 @@ def test_scale_puts_every_length_in_metres(tmp_path):
     assert report["body_length_m"] == pytest.approx(70 / 700, rel=0.05)
 
 
-def test_pivot_fraction_overrides_the_bending_point(tmp_path):
-    fish = CASES["tail at 65 %, rounded, 120 px, steady, 30 fps"]
-    video = tmp_path / "clip.mp4"
-    write_video(video, frames(fish), fish.look.fps, (fish.look.width, fish.look.height))
-    found = analyze(str(video), tmp_path / "a")
+def test_pivot_fraction_overrides_the_bending_point(analysed, tmp_path):
+    video, found = analysed("tail at 65 %, rounded, 120 px, steady, 30 fps")
     assert main(["analyze-video", str(video), "--out", str(tmp_path / "b"), "--pivot-fraction", "0.5"]) == 0
     given = json.loads((tmp_path / "b" / "kinematics.json").read_text())
     assert given["settings"]["pivot_fraction"] == 0.5 and found["settings"]["pivot_fraction"] > 0.6

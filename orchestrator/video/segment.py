@@ -1,7 +1,7 @@
 """Finding the fish in each frame: a background model and a threshold.
 
 Background: per pixel, a high percentile (85 %; 15 % for a fish lighter than the
-bottom, told apart by a first median model) of frames sampled over a sliding window
+bottom, told apart by the sign of the strongest contrast) of frames sampled over a sliding window
 (default 10 s), each frame first divided by its own median grey level, so that a slow
 change of the illumination cancels and a textured bottom (static) drops out; before
 differencing, a frame's illumination is also matched to the background's by a smooth
@@ -124,23 +124,16 @@ def background_model(footage, roi, window_s: float = 10.0) -> Background:
 
 
 def fish_is_dark(stack: np.ndarray) -> bool:
-    """Whether the fish is darker than the bottom: the sign of the difference from the
-    samples' median inside the largest differing blob of a few samples (majority vote);
-    with no difference (a fish that keeps still), the sign of the strongest local
-    contrast of the median."""
-    median = np.median(stack, axis=0)
+    """Whether the fish is darker than the bottom: in most of a few samples (normalised,
+    smoothed over 5x5 px) the darkest pixel lies further below the median grey (1) than
+    the brightest above it. The fish is the strongest contrast of a frame, whether it
+    moves or not (a vote on differences between frames is fooled by a tail that leaves
+    its resting place: that place turns lighter)."""
     votes = []
     for k in np.linspace(0, len(stack) - 1, min(7, len(stack))).astype(int):
-        diff = stack[k] - median
-        blob = fish_mask(None, median, diff=diff)
-        if blob is not None:
-            votes.append(float(blob.values(diff).mean()) < 0)
-    if votes:
-        return np.mean(votes) >= 0.5
-    kernel = _square(median.shape)
-    darker = cv2.morphologyEx(median, cv2.MORPH_CLOSE, kernel) - median
-    lighter = median - cv2.morphologyEx(median, cv2.MORPH_OPEN, kernel)
-    return float(darker.max()) >= float(lighter.max())
+        smooth = cv2.GaussianBlur(stack[k], (5, 5), 1.0)
+        votes.append(1.0 - float(smooth.min()) > float(smooth.max()) - 1.0)
+    return bool(np.mean(votes) >= 0.5)
 
 
 def _square(shape: tuple[int, int]) -> np.ndarray:
