@@ -21,14 +21,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.signal import detrend
 
 from ..errors import UserError
 from ..rundir import atomic_write
 from . import MAX_PIXELS
 from .frames import Footage, open_footage
-from .bouts import MIN_CYCLES, Bout, bout_figures, find_bouts
-from .kinematics import bending_point, despike, measure, spectral_frequency, swimming_speed
+from .bouts import MIN_CYCLES, Bout, beat_spans, bout_figures
+from .kinematics import SECTIONS, bending_point, measure, swimming_speed
 from .midline import Midline, find_midline, head_first_score
 from .segment import Blob, Finder, background_model
 
@@ -137,13 +136,15 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         return (ms, np.array([m.tip_lateral for m in ms]), np.array([m.tail_angle for m in ms]),
                 np.array([m.lateral for m in ms]))
 
+    def sections(ms):
+        return np.array([m.sections for m in ms])
+
     head_fraction = settings.head_fraction or FIRST_HEAD_FRACTION
     for _ in range(3):          # the head's axis from in front of the bending point, found with that axis
-        _, tip, _, lateral = measured(head_fraction, 0.5)
-        rough = spectral_frequency(detrend(despike(tip)), footage.fps)[0] if len(tip) > 3 else 1.0
-        spans = find_bouts(tip, rough, footage.fps) or [(0, len(tip))]     # none: the beats decide
+        ms, tip, _, _ = measured(head_fraction, 0.5)
+        spans = beat_spans(tip, footage.fps)
         active = np.concatenate([np.arange(first, last) for first, last in spans])
-        pivot_found, envelope = bending_point(lateral[active], arc)
+        pivot_found, envelope = bending_point(sections(ms)[active], np.linspace(0.0, 1.0, SECTIONS))
         fitting = settings.head_fraction or min(MAX_HEAD_FRACTION, 0.8 * (settings.pivot_fraction or pivot_found))
         if abs(fitting - head_fraction) < 0.02:
             break

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
+from scipy.signal import detrend
 
 from ..errors import UserError
-from .kinematics import Cycles, cycle_figures, despike
+from .kinematics import Cycles, cycle_figures, despike, spectral_frequency
 
 MIN_CYCLES = 2          # whole tail-beat cycles for a bout's figures to count
 ACTIVE = 0.3            # of the way from the still level to the swimming level
@@ -55,6 +56,22 @@ def find_bouts(signal: np.ndarray, frequency: float, fps: float) -> list[tuple[i
         if last - first >= 2 * half:
             bouts.append((int(first), int(last)))
     return bouts
+
+
+def beat_spans(tip: np.ndarray, fps: float) -> list[tuple[int, int]]:
+    """The bouts [first, last) of the tail tip's signal (one sample a frame), the beat
+    frequency taken first from the whole record's spectrum, then (still periods pull a
+    whole record's peak low) from the median of the peaks of the bouts so found that
+    hold three periods; the whole record when no bout stands out (the beats decide)."""
+    if len(tip) <= 3:
+        return [(0, len(tip))]
+    frequency = spectral_frequency(detrend(despike(tip)), fps)[0]
+    spans = find_bouts(tip, frequency, fps)
+    peaks = [spectral_frequency(detrend(despike(tip[a:b])), fps)[0] for a, b in spans
+             if b - a >= 3 * fps / frequency]
+    if peaks:
+        spans = find_bouts(tip, float(np.median(peaks)), fps)
+    return spans or [(0, len(tip))]
 
 
 def bout_figures(times, tip, angle, lateral, fps: float, spans: list[tuple[int, int]]) -> list[Bout]:

@@ -37,6 +37,8 @@ from ..errors import UserError
 from .midline import Midline, head_axis
 from .segment import Blob
 
+SECTIONS = 41       # slices of the body square to the head's axis, snout to tail tip
+
 
 @dataclass(frozen=True)
 class FrameMeasure:
@@ -46,6 +48,24 @@ class FrameMeasure:
     tail_angle: float
     lateral: np.ndarray          # every midline point's lateral displacement
     pivot: np.ndarray            # image point (x, y) the tail angle is measured from
+    sections: np.ndarray         # lateral centre of the body's cross-sections square to the axis (NaN: none)
+
+
+def cross_sections(blob: Blob, snout: np.ndarray, centre: np.ndarray, forward: np.ndarray, length: float,
+                   n: int) -> np.ndarray:
+    """The lateral position [px] of the centre of the fish's pixels in each of n slices
+    square to the head's axis, at 0, 1/(n-1), ... 1 of the length behind the snout:
+    the centre line of a rigid body whatever its skeleton does (a wide hull's skeleton
+    bends toward the tail)."""
+    pixels = blob.pixels()
+    behind = (snout - pixels) @ forward / max(length, 1e-9)
+    side = (pixels - centre) @ np.array([-forward[1], forward[0]])
+    slot = np.round(behind * (n - 1)).astype(int)
+    inside = (slot >= 0) & (slot < n)
+    count = np.bincount(slot[inside], minlength=n)
+    total = np.bincount(slot[inside], weights=side[inside], minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
 def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
@@ -58,7 +78,9 @@ def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: flo
     pivot = np.array([np.interp(pivot_fraction, s, pts[:, k]) for k in (0, 1)])
     rel = pts[-1] - pivot
     tail_angle = math.atan2(float(rel @ normal), float(rel @ -forward))
-    return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral, pivot)
+    sections = cross_sections(blob, pts[0], centre, forward, line.length, SECTIONS)
+    return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral, pivot,
+                        sections)
 
 
 def _mean_sem(values: np.ndarray) -> tuple[float, float | None]:
@@ -223,25 +245,29 @@ def swimming_speed(times: np.ndarray, centroids: np.ndarray) -> tuple[float, flo
 
 def bending_point(lateral: np.ndarray, arc: np.ndarray, powers=(1.0, 2.0), onset: float = 0.25) -> tuple[float, np.ndarray]:
     """Where the body starts to bend [fraction of the length], and the envelope: the
-    standard deviation over the frames of each midline point's lateral displacement
-    from the head's axis, `lateral` (frames, points) at arc fractions `arc`. Fitted by
-    least squares as noise + c max(0, s - p)^q over p (steps of 0.005 L) and q in
-    `powers` (a hinge grows linearly, a bend that starts smoothly as the square), on
-    the onset only: from the first point within 5 % of the envelope's range above its
-    least (in front of it the head's end wobbles) to the first point behind that past
-    `onset` of the range (further back the wave and a rigid fin change the growth)."""
-    envelope = np.std(lateral - lateral.mean(axis=0), axis=0)
+    standard deviation over the frames of the body's lateral position relative to the
+    head's axis, `lateral` (frames, points; NaN ignored) at fractions `arc`. The
+    variance is fitted (independent noise adds there, so a bend smaller than the noise
+    still counts) by least squares as a + b s + c s^2 + d max(0, s - p)^(2q), d > 0,
+    over p (steps of 0.005 L) and q in `powers` (a hinge grows linearly, a bend that
+    starts smoothly as the square; a + b s + c s^2 is the noise and the creep of a head
+    axis that wobbles a little), on the onset only: from the first point within 5 % of
+    the envelope's range above its least (in front of it the head's end wobbles) to the
+    first point behind that past `onset` of the range (further back the wave and a
+    rigid fin change the growth)."""
+    envelope = np.nan_to_num(np.nanstd(lateral, axis=0))
     floor = float(envelope[:int(0.9 * len(envelope))].min())
     span = float(envelope.max()) - floor
     first = int(np.argmax(envelope <= floor + 0.05 * span))
     last = first + int(np.argmax(envelope[first:] > floor + onset * span))
-    arc_fit, env_fit = arc[first:last + 1], envelope[first:last + 1]
+    arc_fit, var_fit = arc[first:last + 1], envelope[first:last + 1] ** 2
     best = (math.inf, 0.5)
     for p in np.arange(0.1, 0.9, 0.005):
         for q in powers:
-            design = np.column_stack([np.ones_like(arc_fit), np.maximum(0.0, arc_fit - p) ** q])
-            coef, *_ = np.linalg.lstsq(design, env_fit, rcond=None)
-            residual = float(np.sum((design @ coef - env_fit) ** 2))
-            if coef[1] > 0 and residual < best[0]:
+            design = np.column_stack([np.ones_like(arc_fit), arc_fit, arc_fit ** 2,
+                                      np.maximum(0.0, arc_fit - p) ** (2 * q)])
+            coef, *_ = np.linalg.lstsq(design, var_fit, rcond=None)
+            residual = float(np.sum((design @ coef - var_fit) ** 2))
+            if coef[3] > 0 and residual < best[0]:
                 best = (residual, float(p))
     return best[1], envelope

@@ -180,7 +180,8 @@ def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarra
     design = np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
     keep = np.abs(r - np.median(r)) <= 3 * 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-6
     for _ in range(2):
-        coef, *_ = np.linalg.lstsq(design[keep], r[keep], rcond=None)
+        kept = design[keep]            # normal equations: a 6 x 6 solve (lstsq's SVD costs ms a frame)
+        coef = np.linalg.solve(kept.T @ kept + 1e-9 * np.eye(6), kept.T @ r[keep])
         residual = r - design @ coef
         keep = np.abs(residual) <= 3 * 1.4826 * np.median(np.abs(residual[keep])) + 1e-6
     h, w = image.shape
