@@ -4,7 +4,8 @@ each bout (frequency, undulation angle, amplitude) and of all of them together.
 A bout is a run of frames where the tail's peak-to-peak lateral excursion over one
 tail-beat period (centred) exceeds 30 % of the way from its still level (10th
 percentile) to its swimming level (95th); runs shorter than a period are noise, and
-each run is trimmed by half a period at each end inside the record (the window's reach).
+each run is trimmed by a quarter period at each end inside the record (the window
+reaches half a period out, but a bout's first beats are small).
 A record whose still level is over half its swimming level is one long bout (a steady
 swimmer), and so is one of fewer than four periods. A bout counts for the overall figures (analyze) when it holds at least
 MIN_CYCLES whole cycles.
@@ -51,8 +52,8 @@ def find_bouts(signal: np.ndarray, frequency: float, fps: float) -> list[tuple[i
     edges = np.diff(np.concatenate([[0], active.astype(int), [0]]))
     bouts = []
     for first, last in zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]):
-        first = first + half if first > 0 else first
-        last = last - half if last < len(signal) else last
+        first = first + half // 2 if first > 0 else first
+        last = last - half // 2 if last < len(signal) else last
         if last - first >= 2 * half:
             bouts.append((int(first), int(last)))
     return bouts
