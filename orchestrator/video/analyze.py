@@ -25,9 +25,10 @@ import pandas as pd
 from ..errors import UserError
 from ..rundir import atomic_write
 from . import MAX_PIXELS
+from .figures import STILLS, Still
 from .frames import Footage, open_footage
 from .bouts import MIN_CYCLES, Bout, beat_spans, bout_figures
-from .kinematics import SECTIONS, bending_point, measure, swimming_speed
+from .kinematics import SECTIONS, bending_point, measure, repivot, swimming_speed
 from .midline import Midline, find_midline, head_first_score
 from .segment import Blob, Finder, background_model
 
@@ -53,10 +54,12 @@ class Settings:
 
 @dataclass
 class Track:
-    """Per-frame results; None where no fish was found."""
+    """Per-frame results; None where no fish was found; a few frames kept for the
+    contact sheet (so that it reads no frame again)."""
     masks: list[Blob | None]
     lines: list[Midline | None]
     centroids: list[np.ndarray | None]
+    stills: dict[int, "Still"]
 
 
 def _ranges(indices: list[int]) -> str:
@@ -75,13 +78,16 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
     """Mask, midline (not yet oriented) and centroid of the fish in every frame."""
     background = background_model(footage, roi, settings.background_window_s)
     find = Finder(background)
-    masks, lines, centroids = [], [], []
+    masks, lines, centroids, stills = [], [], [], {}
+    keep = set(np.linspace(0, footage.count - 1, STILLS).astype(int))
     for i, frame in enumerate(footage.frames(roi)):
         mask = find(i, frame)
         line = find_midline(mask, POINTS) if mask is not None else None
         masks.append(mask if line is not None else None)
         lines.append(line)
         centroids.append(None if line is None else mask.centroid())
+        if line is not None and i in keep:
+            stills[i] = Still.around(frame, line)
     found = [i for i, line in enumerate(lines) if line is not None]
     missing = [i for i, line in enumerate(lines) if line is None]
     if not found:
@@ -89,7 +95,7 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
     if len(missing) > MAX_MISSING * len(lines):
         raise UserError(f"{footage.source}: no fish found in {len(missing)} of {len(lines)} frames "
                         f"(frames {_ranges(missing)})")
-    return Track(masks, lines, centroids)
+    return Track(masks, lines, centroids, stills)
 
 
 def orient(lines: list[Midline | None]) -> list[Midline | None]:
@@ -129,19 +135,17 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     valid = [i for i, line in enumerate(lines) if line is not None]
     times = np.array(valid, dtype=float) / footage.fps
     length_px = float(np.median([lines[i].length for i in valid]))
-    arc = np.linspace(0.0, 1.0, POINTS)
 
     def measured(head_fraction: float, pivot_fraction: float):
         ms = [measure(result.masks[i], lines[i], head_fraction, pivot_fraction) for i in valid]
-        return (ms, np.array([m.tip_lateral for m in ms]), np.array([m.tail_angle for m in ms]),
-                np.array([m.lateral for m in ms]))
+        return ms, np.array([m.tip_lateral for m in ms])
 
     def sections(ms):
         return np.array([m.sections for m in ms])
 
     head_fraction = settings.head_fraction or FIRST_HEAD_FRACTION
     for _ in range(3):          # the head's axis from in front of the bending point, found with that axis
-        ms, tip, _, _ = measured(head_fraction, 0.5)
+        ms, tip = measured(head_fraction, 0.5)
         spans = beat_spans(tip, footage.fps)
         active = np.concatenate([np.arange(first, last) for first, last in spans])
         pivot_found, envelope = bending_point(sections(ms)[active], np.linspace(0.0, 1.0, SECTIONS))
@@ -150,7 +154,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
             break
         head_fraction = fitting
     pivot = settings.pivot_fraction or pivot_found
-    measures, tip, angle, lateral = measured(head_fraction, pivot)
+    measures = [repivot(m, lines[i], pivot) for m, i in zip(ms, valid)]
+    angle, lateral = np.array([m.tail_angle for m in measures]), np.array([m.lateral for m in measures])
     bouts = bout_figures(times, tip, angle, lateral, footage.fps, spans)
     if all(b.cycles is None for b in bouts):
         raise UserError(f"too few frames for one tail beat: no bout of {len(valid)} frames holds two upward zero "
@@ -194,7 +199,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, by_frame, footage.fps, scale)
     from .figures import contact_sheet, overlay, signal_figures
     signal_figures(out_dir, times, tip, angle, bouts, report, scale)
-    contact_sheet(out_dir / "contact_sheet.png", footage, roi, result.masks, lines, by_frame)
+    contact_sheet(out_dir / "contact_sheet.png", result.stills, result.masks, lines, by_frame)
     if overlay_video:
         overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
     text = json.dumps(report, indent=2)

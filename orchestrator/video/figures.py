@@ -4,6 +4,7 @@ with the detection drawn on them, and an overlay video."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -78,17 +79,40 @@ def annotate(frame: np.ndarray, mask, line, m) -> np.ndarray:
     return image
 
 
-def contact_sheet(path: Path, footage, roi, masks, lines, measures: dict, tiles: int = 12) -> None:
-    """12 frames spread over the video, each cropped around the fish, annotated;
-    `measures` maps the frames with a fish to their FrameMeasure."""
-    valid = sorted(measures)
-    picks = [valid[int(k)] for k in np.linspace(0, len(valid) - 1, min(tiles, len(valid)))]
+STILLS = 36          # frames kept while tracking, the contact sheet's 12 picked among those with a fish
+
+
+@dataclass(frozen=True)
+class Still:
+    """A frame's region around the fish (a square of 1.5 body lengths, at least 80 px),
+    its corner (x0, y0) in the frame."""
+    x0: int
+    y0: int
+    image: np.ndarray
+
+    @classmethod
+    def around(cls, frame: np.ndarray, line) -> "Still":
+        centre = line.points.mean(axis=0)
+        half = int(max(0.75 * line.length, 40))
+        x0, y0 = max(0, int(centre[0]) - half), max(0, int(centre[1]) - half)
+        return cls(x0, y0, frame[y0:int(centre[1]) + half, x0:int(centre[0]) + half].copy())
+
+
+def contact_sheet(path: Path, stills: dict, masks, lines, measures: dict, tiles: int = 12) -> None:
+    """12 frames spread over the video (of the `stills` kept while tracking), each
+    cropped around the fish, annotated; `measures` maps the frames with a fish to
+    their FrameMeasure."""
+    kept = sorted(i for i in stills if i in measures)
+    picks = [kept[int(k)] for k in np.linspace(0, len(kept) - 1, min(tiles, len(kept)))] if kept else []
     size = 200
     sheet = np.full((size * 3, size * 4, 3), 255, np.uint8)
-    for n, (i, frame) in enumerate(footage.frames(roi, wanted=set(picks).__contains__)):
-        image = annotate(frame, masks[i], lines[i], measures[i])
-        centre = lines[i].points.mean(axis=0)
-        half = int(max(0.75 * lines[i].length, 40))
+    for n, i in enumerate(picks):
+        still, line = stills[i], lines[i]
+        frame = np.full((still.y0 + still.image.shape[0], still.x0 + still.image.shape[1]), 255, np.uint8)
+        frame[still.y0:, still.x0:] = still.image
+        image = annotate(frame, masks[i], line, measures[i])
+        centre = line.points.mean(axis=0)
+        half = int(max(0.75 * line.length, 40))
         x0, y0 = int(centre[0]) - half, int(centre[1]) - half
         padded = cv2.copyMakeBorder(image, half, half, half, half, cv2.BORDER_CONSTANT, value=(255, 255, 255))
         crop = padded[y0 + half:y0 + 3 * half, x0 + half:x0 + 3 * half]
@@ -96,8 +120,6 @@ def contact_sheet(path: Path, footage, roi, masks, lines, measures: dict, tiles:
         cv2.putText(tile, f"frame {i}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
         r, c = divmod(n, 4)
         sheet[r * size:(r + 1) * size, c * size:(c + 1) * size] = tile
-        if n + 1 == len(picks):
-            break                       # the rest of the video is not needed
     atomic_write(path, lambda tmp: cv2.imwrite(str(tmp), sheet))
 
 

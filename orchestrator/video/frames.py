@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import UserError
 
+SEEK_GAP = 64      # frames between samples from which seeking beats decoding every frame (mp4: 13-40 ms a seek)
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
 
 
@@ -29,15 +30,27 @@ class Footage:
     height: int
     fps: float
 
-    def frames(self, roi: tuple[int, int, int, int] | None = None, wanted=None) -> Iterator[np.ndarray]:
+    def frames(self, roi: tuple[int, int, int, int] | None = None, wanted=None,
+               step: int = 1) -> Iterator[np.ndarray]:
         """Every frame, grey uint8, cropped to roi (x, y, w, h) if given; with `wanted`
         (a test of the frame index) only those, as (index, frame): the others of a video
-        are decoded but not converted (grab), those of a sequence not read."""
+        are decoded but not converted (grab), those of a sequence not read. A `step`
+        of SEEK_GAP frames or more between the wanted ones (every step-th) seeks to each
+        instead (a statistical sample: a container that seeks to a neighbouring frame
+        does no harm there)."""
         crop = (slice(None), slice(None)) if roi is None else (slice(roi[1], roi[1] + roi[3]),
                                                                slice(roi[0], roi[0] + roi[2]))
         if self.video is not None:
             capture = cv2.VideoCapture(str(self.video))
             try:
+                if wanted is not None and step >= SEEK_GAP:
+                    for i in range(0, self.count, step):
+                        capture.set(cv2.CAP_PROP_POS_FRAMES, i)
+                        ok, image = capture.read()
+                        if not ok:
+                            return
+                        yield i, _grey(image)[crop]
+                    return
                 for i in itertools.count():
                     if wanted is not None and not wanted(i):
                         if not capture.grab():

@@ -27,6 +27,7 @@ Uncertainties are standard errors over cycles (std / sqrt(n)) unless said otherw
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -68,16 +69,30 @@ def cross_sections(blob: Blob, snout: np.ndarray, centre: np.ndarray, forward: n
         return np.where(count > 0, total / np.maximum(count, 1), np.nan)
 
 
+def _tail_angle(line: Midline, forward: np.ndarray, pivot_fraction: float) -> tuple[float, np.ndarray]:
+    """The tail angle [rad] from the midline point at `pivot_fraction` of the length to
+    the tip, against the backward body axis, and that point."""
+    pts = line.points
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]) / max(line.length, 1e-9)
+    pivot = np.array([np.interp(pivot_fraction, s, pts[:, k]) for k in (0, 1)])
+    rel = pts[-1] - pivot
+    normal = np.array([-forward[1], forward[0]])
+    return math.atan2(float(rel @ normal), float(rel @ -forward)), pivot
+
+
+def repivot(m: FrameMeasure, line: Midline, pivot_fraction: float) -> FrameMeasure:
+    """The frame's measure with the tail angle taken from another point of the midline."""
+    forward = np.array([math.cos(m.axis_angle), -math.sin(m.axis_angle)])
+    angle, pivot = _tail_angle(line, forward, pivot_fraction)
+    return dataclasses.replace(m, tail_angle=angle, pivot=pivot)
+
+
 def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
     """Body axis, tip displacement and tail angle of the fish `blob` with its head-first midline."""
     pts = line.points
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]) / max(line.length, 1e-9)
     centre, forward = head_axis(blob, line, head_fraction)
-    normal = np.array([-forward[1], forward[0]])
-    lateral = (pts - centre) @ normal
-    pivot = np.array([np.interp(pivot_fraction, s, pts[:, k]) for k in (0, 1)])
-    rel = pts[-1] - pivot
-    tail_angle = math.atan2(float(rel @ normal), float(rel @ -forward))
+    lateral = (pts - centre) @ np.array([-forward[1], forward[0]])
+    tail_angle, pivot = _tail_angle(line, forward, pivot_fraction)
     sections = cross_sections(blob, pts[0], centre, forward, line.length, SECTIONS)
     return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral, pivot,
                         sections)

@@ -114,7 +114,7 @@ def background_model(footage, roi, window_s: float = 10.0) -> Background:
         while samples and next_centre < len(centres) and samples[0][0] < centres[next_centre] - half:
             samples.pop(0)
 
-    for i, frame in footage.frames(roi, wanted=lambda i: i % stride == 0):
+    for i, frame in footage.frames(roi, wanted=lambda i: i % stride == 0, step=stride):
         samples.append((i, normalised(frame)))
         while next_centre < len(centres) and i + stride > centres[next_centre] + half:
             emit()
