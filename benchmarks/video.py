@@ -2,8 +2,11 @@
 
 Simulates the turning circle (so that the fish stays in view), renders a 640x480,
 25 fps top-view video of its steady turn (noise, texture and a lighting drift) and times `orchestrator analyze-video` on it in a fresh
-process (start-up included), against the video's own duration. Prints the numbers and
-with --record writes benchmarks/video_results.json. Measured, never asserted.
+process (start-up included), against the video's own duration. Then frames a second of
+the analysis itself (in this process, start-up excluded) on synthetic footage of a
+swimming fish at high frame rates (orchestrator.video.synthetic): 1024x1024 at 250
+frames/s and 640x480 at 200 frames/s, 3 s each. Prints the numbers and with --record
+writes benchmarks/video_results.json. Measured, never asserted.
 """
 from __future__ import annotations
 
@@ -48,12 +51,33 @@ def run(seconds: float) -> dict:
             "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}"}
 
 
+def frame_rates() -> dict:
+    """Frames analysed a second on synthetic 1024x1024 and 640x480 clips of bouts."""
+    from orchestrator.video.analyze import analyze
+    from orchestrator.video.render import write_video
+    from orchestrator.video.synthetic import Swimmer, frames
+    out = {}
+    for width, height, fps in ((1024, 1024, 250.0), (640, 480, 200.0)):
+        fish = Swimmer(length=120, tail_start=0.5, fin="rounded", frequency=20, amplitude=50, speed=2,
+                       bouts=((0.3, 1.2), (2.0, 2.8)), duration=3.0, look=Look(width=width, height=height, fps=fps,
+                                                                                noise=3))
+        work = Path(tempfile.mkdtemp(prefix="robofish_video_fps_"))
+        write_video(work / "clip.mp4", frames(fish), fps, (width, height))
+        start = time.perf_counter()
+        kinematics = analyze(str(work / "clip.mp4"), work / "analysis")
+        wall = time.perf_counter() - start
+        out[f"{width}x{height}_frames_per_s"] = kinematics["frames"] / wall
+        out[f"{width}x{height}_frequency_hz"] = kinematics["tail_beat_frequency_hz"]
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0, help="video length [s] (default 30)")
     parser.add_argument("--record", action="store_true", help="write benchmarks/video_results.json (tracked)")
     args = parser.parse_args()
     result = run(args.seconds)
+    result.update(frame_rates())
     report(result, HERE / "video_results.json", args.record)
     return 0
 

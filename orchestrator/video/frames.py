@@ -29,6 +29,10 @@ class Footage:
     width: int
     height: int
     fps: float
+    grey: bool = False           # a video decoded into three equal channels: one is taken, not converted
+
+    def _grey(self, image: np.ndarray) -> np.ndarray:
+        return image[..., 1] if self.grey and image.ndim == 3 else _grey(image)
 
     def frames(self, roi: tuple[int, int, int, int] | None = None, wanted=None,
                step: int = 1) -> Iterator[np.ndarray]:
@@ -49,7 +53,7 @@ class Footage:
                         ok, image = capture.read()
                         if not ok:
                             return
-                        yield i, _grey(image)[crop]
+                        yield i, self._grey(image)[crop]
                     return
                 for i in itertools.count():
                     if wanted is not None and not wanted(i):
@@ -59,7 +63,7 @@ class Footage:
                     ok, image = capture.read()
                     if not ok:
                         return
-                    yield _grey(image)[crop] if wanted is None else (i, _grey(image)[crop])
+                    yield self._grey(image)[crop] if wanted is None else (i, self._grey(image)[crop])
             finally:
                 capture.release()
         for i, path in enumerate(self.images):
@@ -76,6 +80,11 @@ class Footage:
 
 def _grey(image: np.ndarray) -> np.ndarray:
     return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+
+def _channels_equal(image: np.ndarray) -> bool:
+    """Whether a decoded frame is grey in three equal channels (a grey video)."""
+    return image.ndim == 3 and bool((image[..., 0] == image[..., 1]).all() and (image[..., 1] == image[..., 2]).all())
 
 
 def open_footage(source: str, fps: float | None = None) -> Footage:
@@ -108,7 +117,7 @@ def open_footage(source: str, fps: float | None = None) -> Footage:
         raise UserError(f"{source}: the video states no frame rate; give --fps")
     if count <= 0:      # some containers do not say: count by reading
         count = sum(1 for _ in Footage(source, path, (), 0, 0, 0, rate).frames())
-    return Footage(source, path, (), count, image.shape[1], image.shape[0], float(rate))
+    return Footage(source, path, (), count, image.shape[1], image.shape[0], float(rate), _channels_equal(image))
 
 
 def _sequence(source: str, images: tuple[Path, ...], fps: float | None) -> Footage:
