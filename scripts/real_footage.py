@@ -13,8 +13,12 @@ axis): the clip repeats every frame twice (100 distinct images a second), so ext
 read to +-1 frame. Bout 1: tip-up extremes at frames 21.5, 27.5, 33.5, 41.5, 51.5, 60.5
 (5 cycles in 39 frames: 25.6 Hz), tip-down at 25.5 ... 65.5 (5 cycles in 40 frames:
 25.0 Hz), so 25.3 Hz; bout 2: tip-up at 180.5 ... 210.5 (4 cycles in 30 frames: 26.7 Hz),
-tip-down at 184.5 ... 206.5 (3 cycles in 22 frames: 27.3 Hz), so 27.0 Hz. The
-free-swimming clip was not measured by hand in this project (its tail tip is faint).
+tip-down at 184.5 ... 206.5 (3 cycles in 22 frames: 27.3 Hz), so 27.0 Hz.
+Free-swimming clip (frames cropped around the head, the tip read against the head's
+line): tip-up phases centred at frames 156.5, 174, 193.5, 212.5 (3 cycles in 56
+frames: 26.8 Hz), tip-down at 148.5, 167, 187, 207 (3 cycles in 58.5 frames: 25.6 Hz),
+so 26.2 Hz, +-0.9 Hz (a phase's centre read to +-1.5 frames; the head yaws, so the
+reference line turns with it).
 """
 from __future__ import annotations
 
@@ -33,7 +37,7 @@ from orchestrator.video.analyze import analyze  # noqa: E402
 WHEEL = "stytra==0.8.34"
 CLIPS = {   # name: (file in the wheel, frames a second, hand-measured frequencies per bout [Hz])
     "head-restrained": ("stytra/examples/assets/fish_compressed.h5", 200.0, (25.3, 27.0)),
-    "free-swimming": ("stytra/examples/assets/fish_free_compressed.h5", 500.0, ()),
+    "free-swimming": ("stytra/examples/assets/fish_free_compressed.h5", 500.0, (26.2,)),
 }
 
 

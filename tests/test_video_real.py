@@ -34,7 +34,8 @@ def test_head_restrained_larva_two_bouts_near_the_hand_measurement(clips, tmp_pa
 
 
 def test_free_swimming_larva_one_bout_after_rest(clips, tmp_path):
-    _, fps, _ = CLIPS["free-swimming"]
+    _, fps, hand = CLIPS["free-swimming"]
     report = analyze(str(clips["free-swimming"]), tmp_path / "a", fps=fps)
     assert report["preparation"] == "free-swimming" and len(report["bouts"]) == 1
-    assert 20 < report["bouts"][0]["tail_beat_frequency_hz"] < 35     # larval beats: 20-35 Hz
+    # measured 27.4 Hz against 26.2 +- 0.9 by hand (4.6 %, the hand count's own spread 3.5 %)
+    assert abs(report["bouts"][0]["tail_beat_frequency_hz"] - hand[0]) <= 0.06 * hand[0]

@@ -39,6 +39,7 @@ BYTES_PER_PIXEL = 130         # measured: a 7680x4320 clip peaked at 4.2 GB
 SAMPLES_PER_CYCLE = 4         # frames per tail-beat cycle below which the frame rate cannot resolve it
 FIRST_HEAD_FRACTION = 0.3     # the head's axis before the bending point is known: the front 30 %
 MAX_HEAD_FRACTION = 0.45      # the head's axis from at most this much of the front
+MIN_HEAD_FRACTION = 0.2       # and at least this much (a larva's head; less gives a wobbling axis)
 HEAD_FIXED_SPREAD = 0.05      # snout moving less than this (of the length, 5-95 % range): head-fixed
 
 
@@ -149,7 +150,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         spans = beat_spans(tip, footage.fps)
         active = np.concatenate([np.arange(first, last) for first, last in spans])
         pivot_found, envelope = bending_point(sections(ms)[active], np.linspace(0.0, 1.0, SECTIONS))
-        fitting = settings.head_fraction or min(MAX_HEAD_FRACTION, 0.8 * (settings.pivot_fraction or pivot_found))
+        fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),
+                                                          MIN_HEAD_FRACTION, MAX_HEAD_FRACTION))
         if abs(fitting - head_fraction) < 0.02:
             break
         head_fraction = fitting
