@@ -75,10 +75,10 @@ def test_analysis_recovers_frequency_and_undulation_angle(swim_run, tmp_path, fr
           f"(true {truth['undulation_angle_deg']:.2f}), fish {truth['fish_length_px']:.0f} px")
     assert truth["tail_beat_frequency_hz"] == pytest.approx(frequency)
     assert abs(report["tail_beat_frequency_hz"] - frequency) <= 0.03 * frequency
-    # 6 deg peak to peak: the 3 deg of the half-angle this test held before the peak-to-peak
-    # definition (the video issue tightens it)
-    assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 6.0
-    assert report["frames_with_fish"] >= 0.95 * report["frames"]
+    # 4.5 deg peak to peak (was 6; the errors are 0-4.1 deg, the largest at 80 deg through noise and
+    # a lighting drift on a 66 px fish)
+    assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 4.5
+    assert report["frames_with_fish"] == report["frames"]
 
 
 def test_outputs_image_sequence_and_emitted_scenario(swim_run, tmp_path, fmu_dir):
