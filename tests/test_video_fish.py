@@ -4,14 +4,17 @@ between still periods, head-fixed preparations, 30-500 frames a second. The trut
 from the geometry (orchestrator.video.synthetic), not from the images."""
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
 import pytest
 
 from orchestrator.cli import main
+from orchestrator.errors import UserError
 from orchestrator.video.analyze import analyze
 from orchestrator.video.bouts import find_bouts
+from orchestrator.video.frames import prefetched
 from orchestrator.video.kinematics import bending_point
 from orchestrator.video.render import Look, write_video
 from orchestrator.video.synthetic import Swimmer, centre_line, frames, truth
@@ -117,3 +120,24 @@ def test_bending_point_and_bouts_on_exact_signals():
     spans = find_bouts(signal, 4.0, 100.0)
     assert [(round(a / 100, 1), round(b / 100, 1)) for a, b in spans] == [(1.0, 2.5), (4.0, 5.0)]
     assert find_bouts(10 * np.sin(2 * np.pi * 4 * t), 4.0, 100.0) == [(0, len(t))]
+
+
+def test_read_ahead_keeps_order_hands_on_errors_and_stops():
+    assert list(prefetched(iter(range(100)), depth=3)) == list(range(100))
+
+    def failing():
+        yield 1
+        raise UserError("frame_0001.png: not a readable image")
+    with pytest.raises(UserError, match="not a readable image"):
+        list(prefetched(failing()))
+    closed = []
+
+    def endless():
+        try:
+            yield from itertools.count()
+        finally:
+            closed.append(True)
+    for i in prefetched(endless(), depth=2):
+        if i == 5:
+            break
+    assert closed == [True]

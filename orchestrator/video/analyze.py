@@ -26,7 +26,7 @@ from ..errors import UserError
 from ..rundir import atomic_write
 from . import MAX_PIXELS
 from .figures import STILLS, Still
-from .frames import Footage, open_footage
+from .frames import Footage, open_footage, prefetched
 from .bouts import MIN_CYCLES, Bout, beat_spans, bout_figures
 from .kinematics import SECTIONS, bending_point, measure, repivot, swimming_speed
 from .midline import Midline, find_midline, head_first_score
@@ -81,7 +81,7 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
     find = Finder(background)
     masks, lines, centroids, stills = [], [], [], {}
     keep = set(np.linspace(0, footage.count - 1, STILLS).astype(int))
-    for i, frame in enumerate(footage.frames(roi)):
+    for i, frame in enumerate(prefetched(footage.frames(roi))):
         mask = find(i, frame)
         line = find_midline(mask, POINTS) if mask is not None else None
         masks.append(mask if line is not None else None)

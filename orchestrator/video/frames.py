@@ -6,6 +6,8 @@ from __future__ import annotations
 import glob
 import itertools
 import math
+import queue
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -127,3 +129,51 @@ def _sequence(source: str, images: tuple[Path, ...], fps: float | None) -> Foota
     if first is None:
         raise UserError(f"{images[0]}: not a readable image")
     return Footage(source, None, images, len(images), first.shape[1], first.shape[0], float(fps))
+
+
+def prefetched(frames: Iterator, depth: int = 8) -> Iterator:
+    """The items of `frames` read ahead by a thread, at most `depth` waiting: decoding
+    (which releases the GIL) overlaps the caller's work on the previous frames. The
+    reader's errors are raised here; leaving the loop early stops the reader."""
+    items: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    end = object()
+
+    def read() -> None:
+        try:
+            for item in frames:
+                while not stop.is_set():
+                    try:
+                        items.put((item, None), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    break
+        except BaseException as error:        # noqa: BLE001 - handed to the consumer
+            items.put((end, error))
+            return
+        finally:
+            close = getattr(frames, "close", None)
+            if close is not None:
+                close()
+        items.put((end, None))
+
+    reader = threading.Thread(target=read, name="frame-reader", daemon=True)
+    reader.start()
+    try:
+        while True:
+            item, error = items.get()
+            if item is end:
+                if error is not None:
+                    raise error
+                return
+            yield item
+    finally:
+        stop.set()
+        while reader.is_alive():          # unblock a reader waiting on a full queue
+            try:
+                items.get(timeout=0.1)
+            except queue.Empty:
+                pass
+        reader.join()

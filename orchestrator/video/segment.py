@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .frames import prefetched
+
 SAMPLES_PER_WINDOW = 25
 MAX_BACKGROUNDS = 48      # background images held for a clip (each frame-sized, float32)
 REPAIR_SIZE = 151         # px: the largest square the local contrast of a still fish is taken over
@@ -114,7 +116,7 @@ def background_model(footage, roi, window_s: float = 10.0) -> Background:
         while samples and next_centre < len(centres) and samples[0][0] < centres[next_centre] - half:
             samples.pop(0)
 
-    for i, frame in footage.frames(roi, wanted=lambda i: i % stride == 0, step=stride):
+    for i, frame in prefetched(footage.frames(roi, wanted=lambda i: i % stride == 0, step=stride)):
         samples.append((i, normalised(frame)))
         while next_centre < len(centres) and i + stride > centres[next_centre] + half:
             emit()
