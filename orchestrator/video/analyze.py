@@ -137,24 +137,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     times = np.array(valid, dtype=float) / footage.fps
     length_px = float(np.median([lines[i].length for i in valid]))
 
-    def measured(head_fraction: float, pivot_fraction: float):
-        ms = [measure(result.masks[i], lines[i], head_fraction, pivot_fraction) for i in valid]
-        return ms, np.array([m.tip_lateral for m in ms])
-
-    def sections(ms):
-        return np.array([m.sections for m in ms])
-
-    head_fraction = settings.head_fraction or FIRST_HEAD_FRACTION
-    for _ in range(3):          # the head's axis from in front of the bending point, found with that axis
-        ms, tip = measured(head_fraction, 0.5)
-        spans = beat_spans(tip, footage.fps)
-        active = np.concatenate([np.arange(first, last) for first, last in spans])
-        pivot_found, envelope = bending_point(sections(ms)[active], np.linspace(0.0, 1.0, SECTIONS))
-        fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),
-                                                          MIN_HEAD_FRACTION, MAX_HEAD_FRACTION))
-        if abs(fitting - head_fraction) < 0.02:
-            break
-        head_fraction = fitting
+    ms, tip, spans, head_fraction, pivot_found, envelope = _bending(result, lines, valid, settings, footage.fps)
     pivot = settings.pivot_fraction or pivot_found
     measures = [repivot(m, lines[i], pivot) for m, i in zip(ms, valid)]
     angle, lateral = np.array([m.tail_angle for m in measures]), np.array([m.lateral for m in measures])
@@ -212,6 +195,27 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
 HEADLINE = ("tail_beat_frequency_hz", "tail_beat_frequency_uncertainty_hz", "tail_beat_frequency_zero_crossing_hz",
             "undulation_angle_deg", "undulation_angle_sem_deg", "tail_amplitude_px", "tail_amplitude_sem_px",
             "body_wavelength_px", "body_wave_speed_px_s")
+
+
+def _bending(result: Track, lines, valid: list[int], settings: Settings, fps: float):
+    """Each frame's measures (the tail angle still from mid-length), the tail tip's
+    signal, the bouts, the head fraction used and the bending point with its envelope:
+    the head's axis from in front of the bending point, found with that axis (from
+    FIRST_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02)."""
+    head_fraction = settings.head_fraction or FIRST_HEAD_FRACTION
+    for _ in range(3):
+        ms = [measure(result.masks[i], lines[i], head_fraction, 0.5) for i in valid]
+        tip = np.array([m.tip_lateral for m in ms])
+        spans = beat_spans(tip, fps)
+        active = np.concatenate([np.arange(first, last) for first, last in spans])
+        sections = np.array([m.sections for m in ms])[active]
+        pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, SECTIONS))
+        fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),
+                                                          MIN_HEAD_FRACTION, MAX_HEAD_FRACTION))
+        if abs(fitting - head_fraction) < 0.02:
+            break
+        head_fraction = fitting
+    return ms, tip, spans, head_fraction, pivot_found, envelope
 
 
 def _check(footage: Footage, source: str, scale, roi, max_pixels: int) -> None:

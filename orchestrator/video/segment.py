@@ -68,7 +68,6 @@ class Background:
     """Background estimates (normalised grey, float32) valid around frame `centres`."""
     centres: np.ndarray
     images: list[np.ndarray]
-    dark_fish: bool = True
 
     def at(self, index: int) -> np.ndarray:
         return self.images[int(np.argmin(np.abs(self.centres - index)))]
@@ -122,7 +121,7 @@ def background_model(footage, roi, window_s: float = 10.0) -> Background:
             emit()
     while next_centre < len(centres):
         emit()
-    return Background(centres, images, bool(dark))
+    return Background(centres, images)
 
 
 def fish_is_dark(stack: np.ndarray) -> bool:
@@ -195,16 +194,15 @@ def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarra
     return image / np.maximum(surface, 1e-3)
 
 
-def fish_mask(frame: np.ndarray | None, background: np.ndarray, diff: np.ndarray | None = None,
+def fish_mask(frame: np.ndarray, background: np.ndarray,
               box: tuple[int, int, int, int] | None = None) -> Blob | None:
-    """The fish in `frame` (or given its normalised difference from the background), or
-    None when nothing fish-sized differs; only inside `box` (x0, y0, x1, y1) if given."""
+    """The fish in `frame`, or None when nothing fish-sized differs from the background;
+    only inside `box` (x0, y0, x1, y1) if given."""
     x0, y0 = (box[0], box[1]) if box is not None else (0, 0)
-    if diff is None:
-        gain = 1.0 / max(_median(frame), 1.0)            # normalised by the whole frame's median grey
-        if box is not None:
-            frame, background = frame[box[1]:box[3], box[0]:box[2]], background[box[1]:box[3], box[0]:box[2]]
-        diff = relit(frame.astype(np.float32) * gain, background) - background
+    gain = 1.0 / max(_median(frame), 1.0)            # normalised by the whole frame's median grey
+    if box is not None:
+        frame, background = frame[box[1]:box[3], box[0]:box[2]], background[box[1]:box[3], box[0]:box[2]]
+    diff = relit(frame.astype(np.float32) * gain, background) - background
     diff = cv2.GaussianBlur(np.abs(diff), (5, 5), 1.0)
     level = _median(diff)
     noise = 1.4826 * _median(np.abs(diff - level))
