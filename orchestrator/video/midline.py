@@ -71,15 +71,15 @@ def _extend(path: np.ndarray, mask: np.ndarray, reach: int = 6) -> np.ndarray:
     if norm == 0:
         return path
     direction /= norm
-    extra, point = [], end.copy()
     h, w = mask.shape
-    while True:
-        point = point + 0.5 * direction
-        r, c = int(round(point[0])), int(round(point[1]))
-        if not (0 <= r < h and 0 <= c < w) or not mask[r, c]:
-            break
-        extra.append(point.copy())
-    return np.vstack([path, *extra]) if extra else path
+    steps = np.arange(1, 2 * (h + w) + 1)[:, None] * 0.5       # half-pixel steps, further than the crop reaches
+    points = end + steps * direction
+    rows, cols = np.round(points[:, 0]).astype(int), np.round(points[:, 1]).astype(int)
+    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    inside[inside] = mask[rows[inside], cols[inside]] > 0
+    count = int(np.argmin(inside)) if not inside.all() else len(inside)
+    extra = points[:count]
+    return np.vstack([path, extra]) if count else path
 
 
 def _trimmed(path: np.ndarray, skeleton: np.ndarray) -> np.ndarray:
