@@ -21,10 +21,11 @@ from orchestrator.video.synthetic import Swimmer, centre_line, frames, truth
 
 CASES = {
     "tail at 45 %, rounded, 70 px, two bouts, 60 fps": Swimmer(
-        tail_start=0.45, fin="rounded", length=70, bouts=((0.5, 2.0), (3.0, 4.5)), duration=5.5, look=Look(fps=60)),
-    "tail at 30 %, truncate, 150 px, head-fixed, 200 fps": Swimmer(
+        tail_start=0.45, fin="rounded", length=70, bouts=((0.5, 2.0), (3.0, 4.5)), duration=5.5,
+        look=Look(fps=60, width=480, height=320)),
+    "tail at 30 %, truncate, 150 px, head-fixed, 120 fps": Swimmer(
         tail_start=0.3, fin="truncate", length=150, head_fixed=True, bouts=((0.5, 1.8), (2.5, 3.8)),
-        look=Look(fps=200, width=320, height=240, noise=3)),
+        look=Look(fps=120, width=320, height=240, noise=3)),
     "larva: tail at 30 %, 60 px, 25 Hz bouts, 500 fps": Swimmer(
         tail_start=0.3, length=60, frequency=25, amplitude=60, fin="rounded", width=0.12,
         bouts=((0.2, 0.45), (0.8, 1.05)), duration=1.3, speed=3, look=Look(fps=500, width=320, height=240, noise=3)),
