@@ -432,7 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--roi", help="analyse only this rectangle x,y,w,h [px]")
     video.add_argument("--head-fraction", type=float, default=None,
                        help="rigid head segment that defines the body axis [fraction of length] "
-                            "(default: 0.8 x the bending point, within 0.2-0.45)")
+                            "(default: 0.8 x the bending point, within 0.3-0.45)")
     video.add_argument("--pivot-fraction", type=float, default=None,
                        help="where the tail angle is measured from [fraction of length] "
                             "(default: the bending point found in the footage)")

@@ -39,7 +39,7 @@ BYTES_PER_PIXEL = 130         # measured: a 7680x4320 clip peaked at 4.2 GB
 SAMPLES_PER_CYCLE = 4         # frames per tail-beat cycle below which the frame rate cannot resolve it
 FIRST_HEAD_FRACTION = 0.3     # the head's axis before the bending point is known: the front 30 %
 MAX_HEAD_FRACTION = 0.45      # the head's axis from at most this much of the front
-MIN_HEAD_FRACTION = 0.2       # and at least this much (a larva's head; less gives a wobbling axis)
+MIN_HEAD_FRACTION = 0.3       # and at least the first guess: a shorter head segment wobbles (its rounds diverged)
 HEAD_FIXED_SPREAD = 0.05      # snout moving less than this (of the length, 5-95 % range): head-fixed
 
 
