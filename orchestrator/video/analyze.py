@@ -166,8 +166,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         "scale_px_per_m": scale,
         "bouts": [_bout_entry(b, times, result.centroids, valid, head_fixed) for b in bouts],
     }
-    report["limits"] = _limits(bouts, report["tail_beat_frequency_hz"] or _any_frequency(bouts), footage.fps,
-                               len(valid))
+    report["limits"] = _limits(bouts, report["tail_beat_frequency_hz"], footage.fps, len(valid))
     report["reliable"] = not report["limits"]
     if not report["reliable"]:
         report["unreliable_estimates"] = {key: report[key] for key in HEADLINE}
@@ -288,11 +287,6 @@ def _to_metres(record: dict, scale: float) -> None:
         value = record[key]
         record[key.replace("_px", "_m")] = (None if value is None else [v / scale for v in value]
                                             if isinstance(value, list) else value / scale)
-
-
-def _any_frequency(bouts: list[Bout]) -> float | None:
-    values = [b.cycles.frequency_spectral_hz for b in bouts if b.cycles is not None]
-    return float(np.median(values)) if values else None
 
 
 def _limits(bouts: list[Bout], frequency: float | None, fps: float, frames: int) -> list[str]:

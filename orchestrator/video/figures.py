@@ -82,6 +82,12 @@ def annotate(frame: np.ndarray, mask, line, m) -> np.ndarray:
 STILLS = 36          # frames kept while tracking, the contact sheet's 12 picked among those with a fish
 
 
+def _square_around(line) -> tuple[np.ndarray, int]:
+    """Centre [px] and half side [px] of the square a frame is cut to around the fish:
+    1.5 body lengths, at least 80 px."""
+    return line.points.mean(axis=0), int(max(0.75 * line.length, 40))
+
+
 @dataclass(frozen=True)
 class Still:
     """A frame's region around the fish (a square of 1.5 body lengths, at least 80 px),
@@ -92,8 +98,7 @@ class Still:
 
     @classmethod
     def around(cls, frame: np.ndarray, line) -> "Still":
-        centre = line.points.mean(axis=0)
-        half = int(max(0.75 * line.length, 40))
+        centre, half = _square_around(line)
         x0, y0 = max(0, int(centre[0]) - half), max(0, int(centre[1]) - half)
         return cls(x0, y0, frame[y0:int(centre[1]) + half, x0:int(centre[0]) + half].copy())
 
@@ -111,8 +116,7 @@ def contact_sheet(path: Path, stills: dict, masks, lines, measures: dict, tiles:
         frame = np.full((still.y0 + still.image.shape[0], still.x0 + still.image.shape[1]), 255, np.uint8)
         frame[still.y0:, still.x0:] = still.image
         image = annotate(frame, masks[i], line, measures[i])
-        centre = line.points.mean(axis=0)
-        half = int(max(0.75 * line.length, 40))
+        centre, half = _square_around(line)
         x0, y0 = int(centre[0]) - half, int(centre[1]) - half
         padded = cv2.copyMakeBorder(image, half, half, half, half, cv2.BORDER_CONSTANT, value=(255, 255, 255))
         crop = padded[y0 + half:y0 + 3 * half, x0 + half:x0 + 3 * half]
