@@ -52,13 +52,12 @@ class FrameMeasure:
     sections: np.ndarray         # lateral centre of the body's cross-sections square to the axis (NaN: none)
 
 
-def cross_sections(blob: Blob, snout: np.ndarray, centre: np.ndarray, forward: np.ndarray, length: float,
+def cross_sections(pixels: np.ndarray, snout: np.ndarray, centre: np.ndarray, forward: np.ndarray, length: float,
                    n: int) -> np.ndarray:
-    """The lateral position [px] of the centre of the fish's pixels in each of n slices
+    """The lateral position [px] of the centre of the fish's pixels ((k, 2) image x, y) in each of n slices
     square to the head's axis, at 0, 1/(n-1), ... 1 of the length behind the snout:
     the centre line of a rigid body whatever its skeleton does (a wide hull's skeleton
     bends toward the tail)."""
-    pixels = blob.pixels()
     behind = (snout - pixels) @ forward / max(length, 1e-9)
     side = (pixels - centre) @ np.array([-forward[1], forward[0]])
     slot = np.round(behind * (n - 1)).astype(int)
@@ -90,10 +89,11 @@ def repivot(m: FrameMeasure, line: Midline, pivot_fraction: float) -> FrameMeasu
 def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
     """Body axis, tip displacement and tail angle of the fish `blob` with its head-first midline."""
     pts = line.points
-    centre, forward = head_axis(blob, line, head_fraction)
+    pixels = blob.pixels()
+    centre, forward = head_axis(pixels, line, head_fraction)
     lateral = (pts - centre) @ np.array([-forward[1], forward[0]])
     tail_angle, pivot = _tail_angle(line, forward, pivot_fraction)
-    sections = cross_sections(blob, pts[0], centre, forward, line.length, SECTIONS)
+    sections = cross_sections(pixels, pts[0], centre, forward, line.length, SECTIONS)
     return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral, pivot,
                         sections)
 

@@ -7,6 +7,7 @@ local width from the distance transform (used to tell the head, the wider end, f
 the tail)."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -29,7 +30,7 @@ class Midline:
     points: np.ndarray
     width: np.ndarray
 
-    @property
+    @functools.cached_property
     def length(self) -> float:
         return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
 
@@ -40,18 +41,12 @@ class Midline:
 def _longest_path(skeleton: np.ndarray) -> np.ndarray:
     """Pixels (row, col) of the longest geodesic path through the skeleton."""
     rows, cols = np.nonzero(skeleton)
-    index = -np.ones(skeleton.shape, dtype=np.int64)
-    index[rows, cols] = np.arange(len(rows))
-    src, dst, weight = [], [], []
-    h, w = skeleton.shape
-    for dr, dc in NEIGHBOURS:
-        r2, c2 = rows + dr, cols + dc
-        ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
-        ok[ok] = index[r2[ok], c2[ok]] >= 0
-        src.append(np.nonzero(ok)[0])
-        dst.append(index[r2[ok], c2[ok]])
-        weight.append(np.full(ok.sum(), np.hypot(dr, dc)))
-    graph = coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))),
+    index = -np.ones((skeleton.shape[0] + 2, skeleton.shape[1] + 2), dtype=np.int64)   # padded: no bounds checks
+    index[rows + 1, cols + 1] = np.arange(len(rows))
+    step = np.array(NEIGHBOURS)
+    near = index[rows[:, None] + 1 + step[:, 0], cols[:, None] + 1 + step[:, 1]]       # (pixels, 8) neighbours
+    src, k = np.nonzero(near >= 0)
+    graph = coo_matrix((np.hypot(step[k, 0], step[k, 1]), (src, near[src, k])),
                        shape=(len(rows), len(rows))).tocsr()
     first = dijkstra(graph, indices=0)
     a = int(np.argmax(np.where(np.isfinite(first), first, -1)))
@@ -134,12 +129,11 @@ def head_first_score(line: Midline) -> float:
     return float(front - back)
 
 
-def head_axis(blob: Blob, line: Midline, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+def head_axis(pixels: np.ndarray, line: Midline, fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Centre and unit forward direction (x, y) of the head segment: the principal axis
-    of the fish's pixels within `fraction` of the length behind the snout, the cut made
+    of the fish's pixels ((k, 2) image x, y) within `fraction` of the length behind the snout, the cut made
     square to the axis (found twice, starting from the midline's head chord). The
     skeleton bends near the ends and with the tail; a rigid head's pixels do not."""
-    pixels = blob.pixels()
     snout = line.points[0]
     k = max(1, int(round(fraction * (len(line.points) - 1))))
     forward = snout - line.points[k]
@@ -151,6 +145,7 @@ def head_axis(blob: Blob, line: Midline, fraction: float) -> tuple[np.ndarray, n
         if len(head) < 3:
             break
         centre = head.mean(axis=0)
-        _, _, vt = np.linalg.svd(head - centre, full_matrices=False)
-        forward = vt[0] if np.dot(vt[0], snout - centre) >= 0 else -vt[0]
+        offset = head - centre
+        axis = np.linalg.eigh(offset.T @ offset)[1][:, 1]        # the 2 x 2 scatter's major axis
+        forward = axis if np.dot(axis, snout - centre) >= 0 else -axis
     return centre, forward

@@ -20,6 +20,7 @@ noise specks). After the first detection only a box around the last one is searc
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -74,8 +75,14 @@ class Background:
 
 
 def _median(image: np.ndarray) -> float:
-    """Median grey level, from every 4th pixel of every 4th row (16x faster, same value to ~1e-3)."""
-    return float(np.median(image[::4, ::4]))
+    """Median grey level, from every 4th pixel of every 4th row (16x faster, same value to
+    ~1e-3); of 8-bit grey by counting (exact, a tenth of a sort's time)."""
+    sample = image[::4, ::4].ravel()
+    if sample.dtype != np.uint8:
+        return _middle(sample)
+    below = np.cumsum(np.bincount(sample, minlength=256))        # below[v]: samples <= v
+    n = len(sample)
+    return 0.5 * float(np.searchsorted(below, (n - 1) // 2, side="right") + np.searchsorted(below, n // 2, side="right"))
 
 
 def normalised(frame: np.ndarray) -> np.ndarray:
@@ -176,22 +183,39 @@ def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarra
     by a quadratic surface fitted to image / background on a coarse grid, the fish and
     other outliers (beyond 3 robust standard deviations) left out of the fit."""
     ratio = image[::step, ::step] / np.maximum(background[::step, ::step], 1e-3)
-    ys, xs = np.mgrid[0:ratio.shape[0], 0:ratio.shape[1]]
-    x, y, r = xs.ravel() / ratio.shape[1] - 0.5, ys.ravel() / ratio.shape[0] - 0.5, ratio.ravel()
-    design = np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
-    keep = np.abs(r - np.median(r)) <= 3 * 1.4826 * np.median(np.abs(r - np.median(r))) + 1e-6
+    design, r = _quadratic_design(*ratio.shape), ratio.ravel()
+    keep = np.abs(r - _middle(r)) <= 3 * 1.4826 * _middle(np.abs(r - _middle(r))) + 1e-6
     for _ in range(2):
         kept = design[keep]            # normal equations: a 6 x 6 solve (lstsq's SVD costs ms a frame)
         coef = np.linalg.solve(kept.T @ kept + 1e-9 * np.eye(6), kept.T @ r[keep])
         residual = r - design @ coef
-        keep = np.abs(residual) <= 3 * 1.4826 * np.median(np.abs(residual[keep])) + 1e-6
+        keep = np.abs(residual) <= 3 * 1.4826 * _middle(np.abs(residual[keep])) + 1e-6
     h, w = image.shape
     gx = np.arange(w, dtype=np.float32) / step / ratio.shape[1] - 0.5     # the grid's coordinates, per pixel
     gy = np.arange(h, dtype=np.float32) / step / ratio.shape[0] - 0.5
     c = coef.astype(np.float32)
-    surface = (c[0] + c[1] * gx[None, :] + c[2] * gy[:, None] + c[3] * gx[None, :] ** 2
-               + c[4] * gx[None, :] * gy[:, None] + c[5] * gy[:, None] ** 2)
-    return image / np.maximum(surface, 1e-3)
+    # the surface as a product (h x 3)(3 x w): [1, y, y^2] by [c0 + c1 x + c3 x^2, c2 + c4 x, c5]
+    rows = np.column_stack([np.ones_like(gy), gy, gy * gy])
+    cols = np.vstack([c[0] + c[1] * gx + c[3] * gx * gx, c[2] + c[4] * gx, np.full_like(gx, c[5])])
+    surface = rows @ cols
+    if surface.min() < 1e-3:                    # np.maximum costs more than the rest: only when needed
+        surface = np.maximum(surface, 1e-3)
+    return image / surface
+
+
+@functools.lru_cache(maxsize=64)
+def _quadratic_design(rows: int, cols: int) -> np.ndarray:
+    """Columns 1, x, y, x^2, xy, y^2 of a rows x cols grid spanning -0.5 .. 0.5 (row-major)."""
+    ys, xs = np.mgrid[0:rows, 0:cols]
+    x, y = xs.ravel() / cols - 0.5, ys.ravel() / rows - 0.5
+    return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
+
+
+def _middle(values: np.ndarray) -> float:
+    """The median of a 1-D array (np.median without its general-purpose overhead)."""
+    n = len(values)
+    part = np.partition(values, [(n - 1) // 2, n // 2])
+    return 0.5 * (float(part[(n - 1) // 2]) + float(part[n // 2]))
 
 
 def fish_mask(frame: np.ndarray, background: np.ndarray,
@@ -225,8 +249,8 @@ def fish_mask(frame: np.ndarray, background: np.ndarray,
 
 
 class Finder:
-    """The fish frame after frame: searched in a box around its last bounding box (a
-    body length of margin), the whole frame at the start and when the fish is lost or
+    """The fish frame after frame: searched in a box around its last bounding box (half
+    its longer side of margin), the whole frame at the start and when the fish is lost or
     reaches the box's edge (the first detection, and after it swam out of the box)."""
 
     def __init__(self, background: Background):
@@ -237,7 +261,7 @@ class Finder:
         background = self.background.at(index)
         if self.last is not None:
             h, w = self.last.crop.shape
-            margin = max(h, w, 16)
+            margin = max(h, w, 32) // 2
             box = (max(0, self.last.x0 - margin), max(0, self.last.y0 - margin),
                    min(frame.shape[1], self.last.x0 + w + margin), min(frame.shape[0], self.last.y0 + h + margin))
             blob = fish_mask(frame, background, box=box)
