@@ -232,7 +232,9 @@ def _video_headline(report: dict, scale: float | None) -> str:
             f"undulation angle {figures['undulation_angle_deg']:.1f}" + (f" +- {unc:.1f}" if unc else "") + " deg "
             f"from {report['settings']['pivot_fraction']:.2f} of the length; tail amplitude "
             + (f"{figures['tail_amplitude_px'] / scale:.3f} m" if scale else f"{figures['tail_amplitude_px']:.1f} px")
-            + f"; {report['preparation']}")
+            + f"; {report['preparation']}"
+            + ("" if report["recoil_pivot_fraction"] is None else
+               f", recoil pivot at {report['recoil_pivot_fraction']:.2f} of the length"))
     return line if report["reliable"] else "estimate only (not reliable): " + line
 
 

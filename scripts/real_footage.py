@@ -70,8 +70,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     folders = fetch(args.cache)
     print("| clip | fps | bouts (s) | measured per bout [Hz] | by hand [Hz] | overall [Hz] | undulation [deg] | "
-          "bending point [L] | preparation |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "bending point [L] | recoil pivot [L] | preparation |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, (_, fps, hand) in CLIPS.items():
         report = analyze(str(folders[name]), args.out / name, fps=fps)
         bouts = ", ".join(f"{b['start_s']:.2f}-{b['end_s']:.2f}" for b in report["bouts"])
@@ -81,6 +81,7 @@ def main(argv=None) -> int:
         print(f"| {name} | {fps:g} | {bouts} | {per_bout} | {', '.join(f'{f:.1f}' for f in hand) or 'not measured'} "
               f"| {figures['tail_beat_frequency_hz']:.1f}{'' if report['reliable'] else ' (unreliable)'} "
               f"| {figures['undulation_angle_deg']:.1f} | {report['bending_point_fraction']:.2f} "
+              f"| {'-' if report['recoil_pivot_fraction'] is None else format(report['recoil_pivot_fraction'], '.2f')} "
               f"| {report['preparation']} |")
     return 0
 

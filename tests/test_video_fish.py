@@ -34,11 +34,13 @@ CASES = {
         look=Look(fps=30, noise=4, texture=8)),
 }
 
-# deg. The issue asks 3: met within 4 (errors of 0.5-3.4 deg, README's table). A short tail
-# ending in a forked fin is the known limit: the midline ends a few pixels past the fork (the
-# outline there is the lobes' inner edges) and the bending point, found 0.77 of 0.82, moves the
-# angle most on a short tail: measured 58 deg against 68, 0.77 against 0.82
-TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (11.0, 0.05)}    # (angle [deg], bending point [1])
+ANGLE_TOLERANCE = 3.0      # deg, the issue's bound: measured errors 0.7-2.9 deg (README's table)
+PIVOT_TOLERANCE = 0.03     # of the length: measured 0-0.02
+# The known limit: a tail that bends from 75 % and ends in a forked fin, a 20 px chord from the
+# bending point to the fork, where a pixel's error in the bending point moves the angle 2.5 deg:
+# measured 75.0 deg against 68.4, the bending point 0.84 against 0.82 (a pixel or two of outline
+# smoothing makes the measured length 2 % long)
+TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (7.0, 0.03)}    # (angle [deg], bending point [1])
 
 
 @pytest.fixture(scope="module")
@@ -63,15 +65,20 @@ def test_recovers_frequency_angle_bouts_and_bending_point(analysed, name):
     _, report = analysed(name)
     print(f"{name}: {report['tail_beat_frequency_hz']:.3f} Hz ({true['tail_beat_frequency_hz']}), "
           f"{report['undulation_angle_deg']:.1f} deg ({true['undulation_angle_deg']:.1f}), bending point "
-          f"{report['bending_point_fraction']:.3f} ({true['pivot_fraction']:.3f}), {report['preparation']}")
+          f"{report['bending_point_fraction']:.3f} ({true['pivot_fraction']:.3f}), recoil pivot "
+          f"{report['recoil_pivot_fraction']} ({0.3 * fish.length / true['length_px']:.3f}), {report['preparation']}")
     assert report["reliable"]
     assert abs(report["tail_beat_frequency_hz"] - fish.frequency) <= 0.03 * fish.frequency
-    angle_tolerance, pivot_tolerance = TOLERANCE.get(name, (4.0, 0.03))
+    angle_tolerance, pivot_tolerance = TOLERANCE.get(name, (ANGLE_TOLERANCE, PIVOT_TOLERANCE))
     assert abs(report["undulation_angle_deg"] - true["undulation_angle_deg"]) <= angle_tolerance
     assert abs(report["bending_point_fraction"] - true["pivot_fraction"]) <= pivot_tolerance
     assert report["frames_with_fish"] == true["frames"]          # the still frames too
     assert report["preparation"] == ("head-fixed" if fish.head_fixed else "free-swimming")
     assert (report["swimming_speed_px_s"] is None) == fish.head_fixed
+    if fish.head_fixed:
+        assert report["recoil_pivot_fraction"] is None
+    else:       # the synthetic body yaws about 0.3 L
+        assert abs(report["recoil_pivot_fraction"] - 0.3 * fish.length / true["length_px"]) <= PIVOT_TOLERANCE
     assert len(report["bouts"]) == len(true["bouts"])
     for found, real in zip(report["bouts"], true["bouts"]):
         period = 1.0 / fish.frequency

@@ -3,7 +3,7 @@ kinematics, and from those to a scenario that drives the virtual fish.
 
 Pipeline: frames (frames.py) -> background model and fish mask (segment.py) ->
 midline, head first (midline.py) -> per-frame measures (kinematics.py), first with the
-head's axis from the front FIRST_HEAD_FRACTION: the tail tip's signal gives the swim
+head's axis from the front MAX_HEAD_FRACTION: the tail tip's signal gives the swim
 bouts (bouts.py) and the bouts' lateral envelope the bending point; then measured
 again from the bending point -> each bout's cycle figures and the overall figures.
 The head is the wider end (`orient`); a snout that keeps still marks a head-fixed
@@ -28,7 +28,7 @@ from . import MAX_PIXELS
 from .figures import STILLS, Still
 from .frames import Footage, open_footage, prefetched
 from .bouts import MIN_CYCLES, Bout, beat_spans, bout_figures
-from .kinematics import SECTIONS, bending_point, measure, repivot, swimming_speed
+from .kinematics import bending_point, cross_sections, measure, recoil_pivot, repivot, slice_count, swimming_speed
 from .midline import Midline, find_midline, head_first_score
 from .segment import Blob, Finder, background_model
 
@@ -37,9 +37,10 @@ MAX_MISSING = 0.5
 WIDTH_CLEAR = 0.15
 BYTES_PER_PIXEL = 130         # measured: a 7680x4320 clip peaked at 4.2 GB
 SAMPLES_PER_CYCLE = 4         # frames per tail-beat cycle below which the frame rate cannot resolve it
-FIRST_HEAD_FRACTION = 0.3     # the head's axis before the bending point is known: the front 30 %
-MAX_HEAD_FRACTION = 0.45      # the head's axis from at most this much of the front
-MIN_HEAD_FRACTION = 0.3       # and at least the first guess: a shorter head segment wobbles (its rounds diverged)
+MAX_HEAD_FRACTION = 0.45      # the head's axis from at most this much of the front, and first from this (from 30 %,
+#                               a robot's long rigid hull wobbled, its envelope grew from the front and the rounds
+#                               settled on a bending point at 0.29 of 0.67)
+MIN_HEAD_FRACTION = 0.3       # and at least this: a shorter head segment wobbles (the rounds diverged on a larva)
 HEAD_FIXED_SPREAD = 0.05      # snout moving less than this (of the length, 5-95 % range): head-fixed
 
 
@@ -149,6 +150,10 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     head_fixed = settings.head_fixed if settings.head_fixed is not None else bool(
         np.max(np.percentile(heads, 95, axis=0) - np.percentile(heads, 5, axis=0)) < HEAD_FIXED_SPREAD * length_px)
     speed, speed_sem = swimming_speed(times, np.array([result.centroids[i] for i in valid]))
+    headline = _headline(bouts, length_px)
+    recoil, recoil_envelope = (None, np.array([])) if head_fixed else recoil_pivot(
+        np.array([lines[i].points for i in valid]), np.array([m.forward for m in measures]), spans,
+        max(2, int(round(footage.fps / headline["tail_beat_frequency_hz"]))))
     report = {
         "source": str(source), "frames": footage.count, "frames_with_fish": len(valid),
         "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None]),
@@ -159,7 +164,9 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
                      "background_window_s": settings.background_window_s},
         "bending_point_fraction": pivot_found,
         "bending_point_envelope_px": [float(v) for v in envelope],
-        **_headline(bouts, length_px),
+        "recoil_pivot_fraction": recoil,
+        "recoil_envelope_px": [float(v) for v in recoil_envelope],
+        **headline,
         "body_length_px": length_px,
         "swimming_speed_px_s": None if head_fixed else speed,
         "swimming_speed_sem_px_s": None if head_fixed else speed_sem,
@@ -200,15 +207,19 @@ def _bending(result: Track, lines, valid: list[int], settings: Settings, fps: fl
     """Each frame's measures (the tail angle still from mid-length), the tail tip's
     signal, the bouts, the head fraction used and the bending point with its envelope:
     the head's axis from in front of the bending point, found with that axis (from
-    FIRST_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02)."""
-    head_fraction = settings.head_fraction or FIRST_HEAD_FRACTION
+    MAX_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02)."""
+    head_fraction = settings.head_fraction or MAX_HEAD_FRACTION
+    length = float(np.median([lines[i].length for i in valid]))
+    count = slice_count(length)
     for _ in range(3):
         ms = [measure(result.masks[i], lines[i], head_fraction, 0.5) for i in valid]
         tip = np.array([m.tip_lateral for m in ms])
         spans = beat_spans(tip, fps)
         active = np.concatenate([np.arange(first, last) for first, last in spans])
-        sections = np.array([m.sections for m in ms])[active]
-        pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, SECTIONS))
+        ahead = float(np.median([m.snout_ahead for m in ms]))       # one snout for every frame's slices
+        sections = np.array([cross_sections(result.masks[valid[k]].pixels(), ms[k], ahead, length, count)
+                             for k in active])
+        pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, count))
         fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),
                                                           MIN_HEAD_FRACTION, MAX_HEAD_FRACTION))
         if abs(fitting - head_fraction) < 0.02:

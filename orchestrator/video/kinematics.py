@@ -38,7 +38,13 @@ from ..errors import UserError
 from .midline import Midline, head_axis
 from .segment import Blob
 
-SECTIONS = 41       # slices of the body square to the head's axis, snout to tail tip
+SLICE_PX = 2.0      # thickness of the body's slices square to the head's axis [px]: thinner ones go empty
+SLICES = (21, 81)   # the fewest and most slices from snout to tail tip
+
+
+def slice_count(length_px: float) -> int:
+    """How many slices a body `length_px` long is cut into (SLICE_PX thick, within SLICES)."""
+    return int(np.clip(round(length_px / SLICE_PX), SLICES[0] - 1, SLICES[1] - 1)) + 1
 
 
 @dataclass(frozen=True)
@@ -49,17 +55,26 @@ class FrameMeasure:
     tail_angle: float
     lateral: np.ndarray          # every midline point's lateral displacement
     pivot: np.ndarray            # image point (x, y) the tail angle is measured from
-    sections: np.ndarray         # lateral centre of the body's cross-sections square to the axis (NaN: none)
+    centre: np.ndarray           # the head segment's centre (x, y)
+    snout_ahead: float           # how far the snout is ahead of that centre along the axis
+
+    @property
+    def forward(self) -> np.ndarray:
+        """The body axis as a unit image vector (x, y) pointing forward."""
+        return np.array([math.cos(self.axis_angle), -math.sin(self.axis_angle)])
 
 
-def cross_sections(pixels: np.ndarray, snout: np.ndarray, centre: np.ndarray, forward: np.ndarray, length: float,
-                   n: int) -> np.ndarray:
-    """The lateral position [px] of the centre of the fish's pixels ((k, 2) image x, y) in each of n slices
-    square to the head's axis, at 0, 1/(n-1), ... 1 of the length behind the snout:
-    the centre line of a rigid body whatever its skeleton does (a wide hull's skeleton
-    bends toward the tail)."""
-    behind = (snout - pixels) @ forward / max(length, 1e-9)
-    side = (pixels - centre) @ np.array([-forward[1], forward[0]])
+def cross_sections(pixels: np.ndarray, m: FrameMeasure, snout_ahead: float, length: float, n: int) -> np.ndarray:
+    """The lateral position [px] of the centre of the fish's pixels ((k, 2) image x, y)
+    in each of n slices square to the head's axis (frame measure m), at 0, 1/(n-1), ...
+    1 of `length` behind a snout `snout_ahead` px ahead of the head's centre: the centre
+    line of a rigid body whatever its skeleton does (a wide hull's skeleton bends toward
+    the tail). Given the same snout_ahead and length in every frame, the slices keep their
+    place on the body: a snout found a pixel or two off, frame by frame, would otherwise
+    smear a steep envelope forward."""
+    forward = m.forward
+    behind = (snout_ahead - (pixels - m.centre) @ forward) / max(length, 1e-9)
+    side = (pixels - m.centre) @ np.array([-forward[1], forward[0]])
     slot = np.round(behind * (n - 1)).astype(int)
     inside = (slot >= 0) & (slot < n)
     count = np.bincount(slot[inside], minlength=n)
@@ -81,21 +96,18 @@ def _tail_angle(line: Midline, forward: np.ndarray, pivot_fraction: float) -> tu
 
 def repivot(m: FrameMeasure, line: Midline, pivot_fraction: float) -> FrameMeasure:
     """The frame's measure with the tail angle taken from another point of the midline."""
-    forward = np.array([math.cos(m.axis_angle), -math.sin(m.axis_angle)])
-    angle, pivot = _tail_angle(line, forward, pivot_fraction)
+    angle, pivot = _tail_angle(line, m.forward, pivot_fraction)
     return dataclasses.replace(m, tail_angle=angle, pivot=pivot)
 
 
 def measure(blob: Blob, line: Midline, head_fraction: float, pivot_fraction: float) -> FrameMeasure:
     """Body axis, tip displacement and tail angle of the fish `blob` with its head-first midline."""
     pts = line.points
-    pixels = blob.pixels()
-    centre, forward = head_axis(pixels, line, head_fraction)
+    centre, forward = head_axis(blob.pixels(), line, head_fraction)
     lateral = (pts - centre) @ np.array([-forward[1], forward[0]])
     tail_angle, pivot = _tail_angle(line, forward, pivot_fraction)
-    sections = cross_sections(pixels, pts[0], centre, forward, line.length, SECTIONS)
     return FrameMeasure(math.atan2(-forward[1], forward[0]), float(lateral[-1]), tail_angle, lateral, pivot,
-                        sections)
+                        centre, float((pts[0] - centre) @ forward))
 
 
 def _mean_sem(values: np.ndarray) -> tuple[float, float | None]:
@@ -256,6 +268,39 @@ def swimming_speed(times: np.ndarray, centroids: np.ndarray) -> tuple[float, flo
     speed = math.hypot(*speeds)
     se = math.sqrt(sum(v * (c / speed) ** 2 for v, c in zip(variances, speeds))) if speed > 0 else 0.0
     return speed, se
+
+
+def recoil_pivot(points: np.ndarray, forward: np.ndarray, spans: list[tuple[int, int]],
+                 period: int) -> tuple[float | None, np.ndarray]:
+    """The recoil's pivot of a free swimmer [fraction of the length]: the point of the
+    midline that moves least sideways during the bouts, seen from the path the fish
+    swims along (its midline's centroid and its head's axis each averaged over one beat,
+    `period` frames, which takes the beat's own yaw and sway out), with that sideways
+    motion's standard deviation along the body [px]. points: (frames, n, 2) head-first
+    midlines in image px; forward: (frames, 2) the head's unit axis; spans: the bouts'
+    (first, last) frames. None if no bout lasts two beats."""
+    kernel = np.ones(period) / period
+    sideways = []
+    for first, last in spans:
+        if last - first < 2 * period:
+            continue
+        mid, axis = points[first:last].mean(axis=1), forward[first:last]
+        path = np.column_stack([np.convolve(mid[:, k], kernel, "valid") for k in (0, 1)])
+        heading = np.column_stack([np.convolve(axis[:, k], kernel, "valid") for k in (0, 1)])
+        heading /= np.linalg.norm(heading, axis=1, keepdims=True)
+        normal = np.column_stack([-heading[:, 1], heading[:, 0]])
+        start = (period - 1) // 2                         # the frames the centred averages cover
+        body = points[first + start:first + start + len(path)]
+        offset = np.einsum("tnk,tk->tn", body - path[:, None, :], normal)
+        sideways.append(offset - offset.mean(axis=0))
+    if not sideways:
+        return None, np.array([])
+    envelope = np.concatenate(sideways).std(axis=0)
+    inner = slice(1, len(envelope) - 1)                 # the very ends wobble with the outline
+    k = 1 + int(np.argmin(envelope[inner]))
+    a, b, c = envelope[k - 1:k + 2]
+    shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c > 0 else 0.0
+    return float((k + shift) / (len(envelope) - 1)), envelope
 
 
 def bending_point(lateral: np.ndarray, arc: np.ndarray, powers=(1.0, 2.0), onset: float = 0.25) -> tuple[float, np.ndarray]:

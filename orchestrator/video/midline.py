@@ -20,6 +20,7 @@ from .segment import Blob
 
 TRIM = 0.02     # of the skeleton's path cut at an end without a fork
 END = 0.25      # of the skeleton's path at each end where a fork is cut off
+NOTCH_DEPTH = 1.5   # px: the least depth of a notch in the outline a midline may end in
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
@@ -58,8 +59,11 @@ def _longest_path(skeleton: np.ndarray) -> np.ndarray:
     return np.column_stack([rows[path], cols[path]]).astype(float)
 
 
-def _extend(path: np.ndarray, mask: np.ndarray, reach: int = 6) -> np.ndarray:
-    """Continue the path's last point along its end direction to the mask's edge."""
+def _extend(path: np.ndarray, mask: np.ndarray, notches: np.ndarray, reach: int = 6) -> np.ndarray:
+    """Continue the path's last point along its end direction to the mask's edge, or to
+    a notch of the outline ahead of it (`notches`, (k, 2) row, col): a forked fin's fork,
+    which a ray from a curved peduncle misses by a pixel or two and then runs on through
+    a lobe to its trailing edge."""
     end = path[-1]
     direction = end - path[max(0, len(path) - 1 - reach)]
     norm = np.linalg.norm(direction)
@@ -73,8 +77,31 @@ def _extend(path: np.ndarray, mask: np.ndarray, reach: int = 6) -> np.ndarray:
     inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
     inside[inside] = mask[rows[inside], cols[inside]] > 0
     count = int(np.argmin(inside)) if not inside.all() else len(inside)
+    if len(notches) and count:
+        rel = notches - end
+        along, across = rel @ direction, np.abs(rel @ np.array([-direction[1], direction[0]]))
+        ahead = (along > 0) & (along <= 0.5 * count + 1.0) & (across <= np.maximum(2.0, 0.5 * along))
+        if ahead.any():
+            apex = notches[ahead][np.argmin(along[ahead])]
+            span = np.linalg.norm(apex - end)
+            return np.vstack([path, end + np.arange(1, int(span / 0.5) + 1)[:, None] * 0.5 / span * (apex - end)])
     extra = points[:count]
     return np.vstack([path, extra]) if count else path
+
+
+def _notches(mask: np.ndarray) -> np.ndarray:
+    """(k, 2) (row, col) of the deepest point of each concavity of the outline deeper
+    than NOTCH_DEPTH px (OpenCV's convexity defects of the largest contour)."""
+    contours = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]
+    if not contours:
+        return np.empty((0, 2))
+    contour = max(contours, key=len)
+    hull = np.sort(cv2.convexHull(contour, returnPoints=False), axis=0)     # sorted: the order defects needs
+    defects = cv2.convexityDefects(contour, hull) if len(hull) > 3 else None
+    if defects is None:
+        return np.empty((0, 2))
+    start, end, farthest, depth = np.asarray(defects).reshape(-1, 4).T   # depth in 1/256 px
+    return contour[farthest[depth / 256.0 >= NOTCH_DEPTH], 0][:, ::-1].astype(float)
 
 
 def _trimmed(path: np.ndarray, skeleton: np.ndarray) -> np.ndarray:
@@ -112,7 +139,8 @@ def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     if skeleton.sum() < 3:
         return None
     path = _trimmed(_longest_path(skeleton), skeleton)
-    path = _extend(_extend(path, crop)[::-1], crop)[::-1]
+    notches = _notches(crop)
+    path = _extend(_extend(path, crop, notches)[::-1], crop, notches)[::-1]
     rc = _resample(path, n)
     distance = cv2.distanceTransform(crop.astype(np.uint8), cv2.DIST_L2, 3)
     r = np.clip(np.round(rc[:, 0]).astype(int), 0, crop.shape[0] - 1)
