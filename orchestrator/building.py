@@ -27,6 +27,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from .guard import SOURCE as GUARD_SOURCE, guard_members
+from .waiting import announced
 
 REPO = Path(__file__).resolve().parents[1]
 FMU_SRC = REPO / "fmu_src"
@@ -289,10 +290,11 @@ def compile_kernels() -> bool:
         return False
 
 
-def ensure_built(out_dir: Path = DEFAULT_BUILD_DIR) -> None:
-    """Build the FMUs and the SSP when any is missing or out of date (quietly). Up to date:
-    every FMU stamped with the current source hash, and the SSP newer than them and
-    than the modules it is written from (0.5 s saved on every run)."""
+def ensure_built(out_dir: Path = DEFAULT_BUILD_DIR, quiet: bool = False) -> None:
+    """Build the FMUs and the SSP when any is missing or out of date (saying so on a
+    terminal unless `quiet`). Up to date: every FMU stamped with the current source hash,
+    and the SSP newer than them and than the modules it is written from (0.5 s saved on
+    every run)."""
     out_dir = Path(out_dir)
     digest = source_hash()
     fmus = [out_dir / f"{name}.fmu" for name in SCRIPTS]
@@ -301,4 +303,5 @@ def ensure_built(out_dir: Path = DEFAULT_BUILD_DIR) -> None:
     if (all(_stamp(f) == digest for f in fmus) and ssp.exists() and (out_dir / CONTAINER_NAME).exists()
             and ssp.stat().st_mtime >= max(p.stat().st_mtime for p in inputs)):
         return
-    build_all(out_dir)
+    with announced(f"building the FMUs into {out_dir} (first run, or the sources changed)", not quiet):
+        build_all(out_dir)

@@ -32,6 +32,7 @@ from typing import Callable
 from pathlib import Path
 
 from .building import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
+from .waiting import announced
 from .errors import UserError
 from .master import RunOptions
 from .rundir import prepare
@@ -71,7 +72,7 @@ def _fmu_dir(args: argparse.Namespace) -> Path:
     """--fmu-dir as given, or build/ after building what is missing or out of date."""
     if args.fmu_dir:
         return Path(args.fmu_dir)
-    ensure_built(DEFAULT_BUILD_DIR)
+    ensure_built(DEFAULT_BUILD_DIR, quiet=getattr(args, "quiet", False))
     return DEFAULT_BUILD_DIR
 
 
@@ -89,7 +90,7 @@ def command_run(args: argparse.Namespace) -> int:
     fmu_dir = None if args.monolithic else _fmu_dir(args)
     update, bar = _progress_bar(args.quiet)
     try:
-        summary = execute(scenario, options, out_dir, fmu_dir, update, plots=not args.no_plots)
+        summary = execute(scenario, options, out_dir, fmu_dir, update, plots=not args.no_plots, quiet=args.quiet)
     finally:
         if bar is not None:
             bar.close()
@@ -203,8 +204,9 @@ def command_analyze_video(args: argparse.Namespace) -> int:
         raise UserError(f"--emit-scenario {args.emit_scenario}: is a folder; name the scenario file to write")
     if args.max_pixels < 1:
         raise UserError(f"--max-pixels must be >= 1, got {args.max_pixels}")
-    report = analyze(args.video, out, args.fps, args.scale, _roi(args.roi) if args.roi else None, settings,
-                     args.overlay_video, args.max_pixels)
+    with announced(f"analysing {args.video} (about 100 frames a second for 1024x1024)"):
+        report = analyze(args.video, out, args.fps, args.scale, _roi(args.roi) if args.roi else None, settings,
+                         args.overlay_video, args.max_pixels)
     wall = time.perf_counter() - start
     if report["frames_without_fish"]:
         print(f"warning: no fish in frames {report['frames_without_fish']}", file=sys.stderr)

@@ -17,13 +17,15 @@ from .metrics import compute
 from .rundir import clear_run_outputs, versions, write_results, write_summary
 from .scenario import Scenario
 from .system import fish_system
+from .waiting import announced
 
 
 def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Path | None,
-            progress: Callable[[int, int], None] | None = None, plots: bool = True) -> dict:
+            progress: Callable[[int, int], None] | None = None, plots: bool = True, quiet: bool = True) -> dict:
     """Run `scenario` into `out_dir`; return the summary (also when the run failed or was
     interrupted: its results up to the last good step are written). RunError if it
-    failed before its first step (summary.json then holds only the reason)."""
+    failed before its first step (summary.json then holds only the reason). Unless
+    `quiet`, a terminal hears of a wait over 2 s for the results or the figures."""
     start = time.perf_counter()
     clear_run_outputs(out_dir)
     base = {"scenario": {"file": str(scenario.path), "name": scenario.name, "description": scenario.description,
@@ -32,7 +34,8 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
     try:
         if fmu_dir is None:
             from .monolithic import simulate_monolithic      # scipy: 1 s to import, only when asked
-            result = simulate_monolithic(fish_system(), scenario, options)
+            with announced(f"running {scenario.name} as the monolithic reference (no progress bar)", not quiet):
+                result = simulate_monolithic(fish_system(), scenario, options)
         else:
             spool = Path(out_dir) / f".rows.{os.getpid()}"     # the rows on disk while the run runs
             result = simulate(fish_system(), scenario, fmu_dir, replace(options, spool=spool), progress=progress)
@@ -40,15 +43,16 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
         write_summary(out_dir, {"status": "failed", "error": str(error), **base})
         raise
     try:
-        return _finish(result, scenario, out_dir, base, start, plots)
+        return _finish(result, scenario, out_dir, base, start, plots, quiet)
     finally:
         result.discard()
 
 
-def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float, plots: bool) -> dict:
+def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float, plots: bool, quiet: bool) -> dict:
     """results.csv, summary.json with the metrics, figures and report of a run that ran."""
     try:
-        write_results(out_dir, result.columns, result.units)
+        with announced(f"writing {Path(out_dir) / 'results.csv'}", not quiet):
+            write_results(out_dir, result.columns, result.units)
     except OSError as error:                     # a full disk: no results, the summary says why
         reason = f"cannot write {Path(out_dir) / 'results.csv'}: {error.strerror or error}"
         result.discard()                         # the spooled rows' space, for the summary
@@ -83,8 +87,9 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
         if plots and summary["status"] == "ok":
             from .plots import all_figures
             from .report import write_report
-            all_figures(out_dir)
-            write_report(out_dir)
+            with announced(f"drawing the figures and report.html in {out_dir}", not quiet):
+                all_figures(out_dir)
+                write_report(out_dir)
     except OSError as error:
         reason = f"cannot write into {out_dir}: {error.strerror or error} (results.csv is written)"
         _try_summary(out_dir, {**summary, "status": "failed", "error": reason})
