@@ -119,14 +119,12 @@ def _save_state_option(value: list[str] | None) -> tuple[float, Path] | None:
 
 
 def _report(summary: dict, out_dir: Path) -> None:
-    skip = {"status", "error", "scenario", "parameters", "versions", "steps_s", "stop_time_s", "simulated_time_s",
-            "time_per_instance_s", "fish"}
     print(f"{summary['scenario']['name']}: {summary['status']}, {summary['simulated_time_s']:g} s simulated "
-          f"in {summary['wall_time_s']:.2f} s -> {out_dir}")
-    for key, value in summary.items():
-        if key not in skip:
-            shown = f"{value:.6g}" if isinstance(value, float) else value
-            print(f"  {key:32s} {shown}")
+          f"in {summary['wall_time_s']:.2f} s ({summary['real_time_factor'] or 0:.3g}x real time, "
+          f"{summary['coupling']}) -> {out_dir}")
+    for key, value in summary["metrics"].items():
+        shown = f"{value:.6g}" if isinstance(value, float) else value
+        print(f"  {key:32s} {shown}")
 
 
 def command_verify(args: argparse.Namespace) -> int:

@@ -167,9 +167,10 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
         ax.plot(tail[1], tail[0], color="tab:red", lw=1.2)
         ax.annotate(f"{times[i]:.0f} s", (y[i], x[i]), fontsize=7, xytext=(4, 4), textcoords="offset points")
     ax.plot(y[0], x[0], "go", label="start")
-    notes = [f"{label} {summary[key]:.2f} m" for key, label in
+    metrics = summary.get("metrics", {})
+    notes = [f"{label} {metrics[key]:.2f} m" for key, label in
              (("advance_m", "advance"), ("transfer_m", "transfer"), ("tactical_diameter_m", "tactical diameter"),
-              ("steady_turning_radius_m", "steady radius")) if isinstance(summary.get(key), float)]
+              ("steady_turning_radius_m", "steady radius")) if isinstance(metrics.get(key), float)]
     if notes:
         ax.text(0.02, 0.02, "\n".join(notes), transform=ax.transAxes, fontsize=9,
                 bbox=dict(facecolor="white", alpha=0.8))
@@ -248,11 +249,12 @@ def path(frame, summary: dict, out: Path) -> list[Path]:
         top.annotate(f"current {speed:.2f} m/s", xy=(0.85 + 0.08 * math.sin(direction), 0.1 + 0.08 * math.cos(direction)),
                      xytext=(0.85, 0.1), xycoords="axes fraction", textcoords="axes fraction", ha="center",
                      fontsize=8, arrowprops=dict(arrowstyle="->"))
-    notes = [f"{label} {summary[key]:.2f} {unit}" for key, label, unit in
+    metrics = summary.get("metrics", {})
+    notes = [f"{label} {metrics[key]:.2f} {unit}" for key, label, unit in
              (("cross_track_error_rms_m", "cross-track RMS", "m"), ("cross_track_error_max_m", "max", "m"),
-              ("path_time_s", "path time", "s")) if isinstance(summary.get(key), float)]
-    if "waypoints_reached" in summary:
-        notes.append(f"reached {summary['waypoints_reached']} of {summary.get('waypoints_total')}")
+              ("path_time_s", "path time", "s")) if isinstance(metrics.get(key), float)]
+    if "waypoints_reached" in metrics:
+        notes.append(f"reached {metrics['waypoints_reached']} of {metrics.get('waypoints_total')}")
     top.text(0.02, 0.02, "\n".join(notes), transform=top.transAxes, fontsize=9, bbox=dict(facecolor="white", alpha=0.8))
     top.set(xlabel="east y [m]", ylabel="north x [m]", title="Waypoint following with the tail")
     top.set_aspect("equal", adjustable="datalim")

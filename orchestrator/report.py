@@ -38,8 +38,8 @@ def write_report(run_dir: Path) -> Path:
     scenario = summary.get("scenario", {})
     settings = {k: summary.get(k) for k in ("status", "error", "stop_time_s", "coupling", "base_step_s", "gm_seed")}
     settings.update({f"step.{k}": v for k, v in summary.get("steps_s", {}).items()})
-    skip = set(settings) | {"scenario", "parameters", "versions", "steps_s", "fish", "time_per_instance_s"}
-    metrics = {k: v for k, v in summary.items() if k not in skip}
+    settings.update({k: summary.get(k) for k in ("simulated_time_s", "wall_time_s", "real_time_factor")})
+    metrics = summary.get("metrics", {})
     rows = lambda d, units: "".join(  # noqa: E731
         f"<tr><td>{html.escape(k)}</td><td>{_value(v)}</td>{f'<td>{unit_of(k)}</td>' if units else ''}</tr>"
         for k, v in d.items())

@@ -19,6 +19,8 @@ from .scenario import Scenario
 from .system import fish_system
 from .waiting import announced
 
+SUMMARY_SCHEMA = 2      # summary.json's layout: 2 keeps the metrics in their own block ("metrics")
+
 
 def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Path | None,
             progress: Callable[[int, int], None] | None = None, plots: bool = True, quiet: bool = True) -> dict:
@@ -28,7 +30,8 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
     `quiet`, a terminal hears of a wait over 2 s for the results or the figures."""
     start = time.perf_counter()
     clear_run_outputs(out_dir)
-    base = {"scenario": {"file": str(scenario.path), "name": scenario.name, "description": scenario.description,
+    base = {"schema_version": SUMMARY_SCHEMA,
+            "scenario": {"file": str(scenario.path), "name": scenario.name, "description": scenario.description,
                          "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
             "versions": versions()}
     try:
@@ -61,6 +64,7 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
     wall = time.perf_counter() - start
     simulated = float(result.columns["time"][-1])
     summary = {
+        "schema_version": SUMMARY_SCHEMA,         # first in the file (base repeats it)
         "status": result.status,
         "error": result.error,
         "stop_time_s": result.stop_time,
@@ -79,8 +83,8 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
         "gm_seed": int(result.parameters.get("current.gm_seed", 0)),
         "fish": fish_geometry(result.parameters),
         **base,
+        "metrics": compute(result.columns, scenario.metrics) if result.status == "ok" else {},
     }
-    summary.update(compute(result.columns, scenario.metrics) if result.status == "ok" else {})
     result.discard()                             # the rows' memory before the figures read results.csv
     try:
         write_summary(out_dir, summary)

@@ -120,6 +120,6 @@ def test_waypoint_units_convert(tmp_path):
 def test_the_survey_reaches_every_waypoint_on_its_lanes_in_a_cross_current_either_way(run_scenario, direction):
     code, out, summary = run_scenario("waypoints", "--set", f"current.current_direction [deg]={direction}")
     assert code == 0, summary
-    assert summary["waypoints_reached"] == summary["waypoints_total"] == 6
-    assert summary["cross_track_error_rms_m"] < 0.25 and summary["path_time_s"] < 200
+    assert summary["metrics"]["waypoints_reached"] == summary["metrics"]["waypoints_total"] == 6
+    assert summary["metrics"]["cross_track_error_rms_m"] < 0.25 and summary["metrics"]["path_time_s"] < 200
     assert (out / "path.png").exists()

@@ -19,10 +19,10 @@ def test_forward_reaches_the_papers_carp_speed_with_a_feathering_fin(run_scenari
     assert code == 0 and summary["status"] == "ok"
     assert summary["parameters"].get("propulsion.virtual_mass_coefficient") is None   # the default beta
     assert Thrust().virtual_mass_coefficient == 1.0
-    assert abs(summary["mean_surge_speed_m_s"] - 0.35) <= 0.03
-    assert 0.2 <= summary["strouhal_number"] <= 0.45
-    assert summary["fin_angle_of_attack_rms_deg"] <= 20.0
-    assert abs(summary["fin_pitch_lead_deg"] - 90.0) <= 20.0
+    assert abs(summary["metrics"]["mean_surge_speed_m_s"] - 0.35) <= 0.03
+    assert 0.2 <= summary["metrics"]["strouhal_number"] <= 0.45
+    assert summary["metrics"]["fin_angle_of_attack_rms_deg"] <= 20.0
+    assert abs(summary["metrics"]["fin_pitch_lead_deg"] - 90.0) <= 20.0
     for key in ("stop_time_s", "wall_time_s", "real_time_factor"):
         assert summary[key] > 0
 
@@ -35,7 +35,7 @@ def test_current_drift_moves_the_fish_east_with_the_current(run_scenario):
     window = forward_frame["time"] >= 30.0
     forward_east = (forward_frame["body.y"][window].iloc[-1] - forward_frame["body.y"][window].iloc[0]) / (
         forward_frame["time"][window].iloc[-1] - forward_frame["time"][window].iloc[0])
-    north, east, down = summary["mean_ground_velocity_ned_m_s"]
+    north, east, down = summary["metrics"]["mean_ground_velocity_ned_m_s"]
     assert abs(east - forward_east - 0.3) <= 0.03
     assert abs(north - 0.35) <= 0.03
 
@@ -43,10 +43,10 @@ def test_current_drift_moves_the_fish_east_with_the_current(run_scenario):
 def test_turning_circle_closes_with_consistent_distances(run_scenario):
     code, out, summary = run_scenario("turning_circle")
     assert code == 0
-    advance, transfer = summary["advance_m"], summary["transfer_m"]
-    diameter, radius = summary["tactical_diameter_m"], summary["steady_turning_radius_m"]
+    advance, transfer = summary["metrics"]["advance_m"], summary["metrics"]["transfer_m"]
+    diameter, radius = summary["metrics"]["tactical_diameter_m"], summary["metrics"]["steady_turning_radius_m"]
     assert min(advance, transfer, diameter, radius) > 0
-    assert summary["heading_change_deg"] > 720              # more than two full turns
+    assert summary["metrics"]["heading_change_deg"] > 720              # more than two full turns
     assert 1.8 * radius < diameter < 2.0 * radius + advance  # 2R plus the entry transient
     frame, _ = read_results(out)
     heading = np.abs(frame["controller.heading"] - frame["controller.heading"].iloc[0])
@@ -58,9 +58,9 @@ def test_turning_circle_closes_with_consistent_distances(run_scenario):
 def test_zigzag_crosses_twenty_degrees_and_reports_overshoots(run_scenario):
     code, out, summary = run_scenario("zigzag")
     assert code == 0
-    assert summary["threshold_crossings"] >= 4
-    assert 0 < summary["first_overshoot_deg"] < 20 and 0 < summary["second_overshoot_deg"] < 20
-    assert summary["zigzag_period_s"] > 0
+    assert summary["metrics"]["threshold_crossings"] >= 4
+    assert 0 < summary["metrics"]["first_overshoot_deg"] < 20 and 0 < summary["metrics"]["second_overshoot_deg"] < 20
+    assert summary["metrics"]["zigzag_period_s"] > 0
     frame, _ = read_results(out)
     start = frame["time"] >= 10.0                                # the zig-zag's execute point
     heading = np.degrees(frame["controller.heading"][start] - frame["controller.heading"][start].iloc[0])
@@ -70,8 +70,8 @@ def test_zigzag_crosses_twenty_degrees_and_reports_overshoots(run_scenario):
 def test_trajectory_holds_position_and_attitude_in_the_current(run_scenario):
     code, out, summary = run_scenario("trajectory")
     assert code == 0
-    assert summary["final_position_error_m"] < 0.05
-    assert summary["final_attitude_error_deg"] < 1.0
+    assert summary["metrics"]["final_position_error_m"] < 0.05
+    assert summary["metrics"]["final_attitude_error_deg"] < 1.0
     frame, _ = read_results(out)
     assert np.allclose(frame["current.current_east"], 0.3)   # the current acts throughout
     at = frame.set_index("time")

@@ -58,7 +58,7 @@ def _duration(run_dir, frequency):
     """Footage long enough for 8 beats and for the fish to travel 3.5 body lengths (the
     background model needs it to move), at most to the run's end."""
     summary = json.loads((run_dir / "summary.json").read_text())
-    speed = summary["mean_surge_speed_m_s"]
+    speed = summary["metrics"]["mean_surge_speed_m_s"]
     return float(np.clip(max(8.0 / frequency, 3.5 * 0.45 / max(speed, 1e-3)), 3.0, 30.0 - START))
 
 

@@ -42,15 +42,10 @@ class Job:
         status = summary.get("status", "failed")
         if status == "ok" and not (self.folder / "animation.json").exists():
             return {"id": self.id, "status": "running", "progress": 1.0}
-        metrics = {k: v for k, v in summary.items() if k not in NOT_METRICS and not isinstance(v, dict)}
+        metrics = {k: v for k, v in summary.get("metrics", {}).items() if not isinstance(v, dict)}
         files = sorted(p.name for p in self.folder.iterdir() if p.suffix in (".png", ".csv", ".html", ".json"))
         return {"id": self.id, "status": status, "progress": 1.0, "error": summary.get("error"),
                 "metrics": metrics, "files": files}
-
-
-NOT_METRICS = {"status", "error", "stop_time_s", "load_time_s", "simulation_time_s", "do_step_calls",
-               "master_time_s", "coupling", "base_step_s", "gm_seed", "scenario", "versions", "parameters",
-               "fish", "steps_s", "time_per_instance_s"}
 
 
 def _read(path: Path) -> dict | None:
