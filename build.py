@@ -4,7 +4,7 @@ Builds FishCurrent, FishBody, FishPropulsion and FishController from `fmu_src/` 
 pythonfmu, patches their modelDescription.xml (InitialUnknowns, units), validates
 each with fmpy and prints one line per FMU. FMUs whose sources did not change are kept.
 Then writes `fish.ssp` beside them, the system wired as the orchestrator runs it, and
-`FishRobot.fmu`, the same system as one FMU (orchestrator/container.py).
+`FishRobot.fmu`, the same system as one FMU (orchestrator/hosts/container.py).
 With `--controller FILE`, builds only a FishController-compatible FMU from the class
 `Controller` in FILE (examples/my_controller.py; docs/navigation.md), to swap in with a
 scenario's `# fmu.controller = NAME.fmu`.
@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from orchestrator.building import CONTAINER_NAME, DEFAULT_BUILD_DIR, SSP_NAME, build_all, build_controller
+from orchestrator.hosts.fmu_builder import CONTAINER_NAME, DEFAULT_BUILD_DIR, SSP_NAME, build_all, build_controller
 
 
 def main(argv: list[str] | None = None) -> int:

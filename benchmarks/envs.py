@@ -4,7 +4,7 @@
 
 Times `--steps` steps of RoboFish/Waypoint-v0 and RoboFish/Swim-v0 with a fixed gait
 (resetting when an episode ends), at the default coupling step (0.01 s) and at 0.025 s,
-and, for comparison, the same number of 0.1 s steps of orchestrator.stepping.Simulation
+and, for comparison, the same number of 0.1 s steps of orchestrator.cosim.stepping.Simulation
 alone, alternated three times; prints the best of each and what one step costs. Writes
 nothing.
 """
@@ -17,9 +17,9 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import orchestrator.envs  # noqa: F401
-from orchestrator.envs import CONTROL_PERIOD
-from orchestrator.stepping import Simulation
+import orchestrator.studies.envs  # noqa: F401
+from orchestrator.studies.envs import CONTROL_PERIOD
+from orchestrator.cosim.stepping import Simulation
 
 ACTION = np.array([1.0, math.radians(42.0), 0.05], dtype=np.float32)
 

@@ -8,12 +8,12 @@ import importlib
 import sys
 import time
 
-from orchestrator.building import FMU_SRC, SCRIPTS
-from orchestrator.master import RunOptions, resolve_steps
-from orchestrator.monolithic import resolve_without_fmus
-from orchestrator.scenario import Scenario
-from orchestrator.system import System
-from orchestrator.units import convert
+from orchestrator.hosts.fmu_builder import FMU_SRC, SCRIPTS
+from orchestrator.cosim.master import RunOptions, resolve_steps
+from orchestrator.cosim.monolithic import resolve_without_fmus
+from orchestrator.scenario.files import Scenario
+from orchestrator.cosim.system import System
+from orchestrator.scenario.units import convert
 
 
 def run_in_process(system: System, scenario: Scenario, stop_time: float, steps: dict[str, float] | None = None,

@@ -5,7 +5,7 @@
 Runs, each in a fresh process, 60 s and 3600 s with and without figures, and a
 `--stop-time 1e6` run sent SIGINT after `--interrupt-after` seconds, and prints each
 one's peak resident memory (the child's ru_maxrss) and exit code. Results streamed to
-disk (orchestrator.result_rows) and schedules made in blocks keep the simulation's
+disk (orchestrator.cosim.result_rows) and schedules made in blocks keep the simulation's
 memory independent of the stop time; the figures add a fixed cost (matplotlib, Arrow's
 CSV reader) and 8 bytes a value of the columns they draw, at most plots.FIGURE_ROWS rows.
 Nothing tracked is written: the runs go to a temporary folder.

@@ -31,11 +31,11 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from benchmarks.inprocess import run_in_process  # noqa: E402
-from orchestrator.building import DEFAULT_BUILD_DIR, REPO, ensure_built  # noqa: E402
+from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR, REPO, ensure_built  # noqa: E402
 from orchestrator.cli import run_script  # noqa: E402
-from orchestrator.master import RunOptions, simulate  # noqa: E402
-from orchestrator.scenario import load_scenario, parse_assignment  # noqa: E402
-from orchestrator.system import fish_system  # noqa: E402
+from orchestrator.cosim.master import RunOptions, simulate  # noqa: E402
+from orchestrator.scenario.files import load_scenario, parse_assignment  # noqa: E402
+from orchestrator.cosim.system import fish_system  # noqa: E402
 
 SCENARIOS = ("forward", "zigzag", "trajectory")
 QUICK_STOP = 20.0
@@ -163,11 +163,11 @@ def profile_trajectory(stop: float | None, keep: Path | None = None) -> str:
 
 
 def ecospy_comparison(stop: float) -> dict:
-    """The same single-rate SSP (0.01 s, Jacobi, orchestrator.interop.CASE) in ecospy's C++
+    """The same single-rate SSP (0.01 s, Jacobi, orchestrator.studies.interop.CASE) in ecospy's C++
     master and in the orchestrator, loading included in both."""
-    from orchestrator import hosts
-    from orchestrator.interop import CASE, TRAJECTORY, orchestrator_run
-    from orchestrator.ssp import write_ssp
+    from orchestrator.hosts import programs as hosts
+    from orchestrator.studies.interop import CASE, TRAJECTORY, orchestrator_run
+    from orchestrator.hosts.ssp import write_ssp
 
     system, step = fish_system(), 0.01
     single = {c.name: step for c in system.components}

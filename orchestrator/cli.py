@@ -31,13 +31,13 @@ import time
 from typing import Callable
 from pathlib import Path
 
-from .building import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
+from .hosts.fmu_builder import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
 from .waiting import announced
 from .errors import UserError
-from .master import RunOptions
-from .rundir import prepare
-from .scenario import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
-from .system import fish_system
+from .cosim.master import RunOptions
+from .results.folder import prepare
+from .scenario.files import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
+from .cosim.system import fish_system
 from .video import MAX_PIXELS
 
 
@@ -77,7 +77,7 @@ def _fmu_dir(args: argparse.Namespace) -> Path:
 
 
 def command_run(args: argparse.Namespace) -> int:
-    from .runs import execute
+    from .run import execute
     path = find_scenario(args.scenario, SCENARIO_DIR)
     scenario = load_scenario(path)
     options = RunOptions(stop_time=args.stop_time, coupling=args.coupling,
@@ -128,7 +128,7 @@ def _report(summary: dict, out_dir: Path) -> None:
 
 
 def command_verify(args: argparse.Namespace) -> int:
-    from .verify import markdown, study, write_tables
+    from .studies.convergence import markdown, study, write_tables
     fmu_dir = _fmu_dir(args)
     out_dir = prepare(args.out)
     options = RunOptions(stop_time=args.stop_time)
@@ -146,18 +146,18 @@ def command_verify(args: argparse.Namespace) -> int:
 
 
 def command_plot(args: argparse.Namespace) -> int:
-    from .plots import all_figures
+    from .figures.plots import all_figures
     run_dir = Path(args.run_dir)
     if not (run_dir / "results.csv").exists() or not (run_dir / "summary.json").exists():
         raise UserError(f"{run_dir}: not a run directory (it needs results.csv and summary.json)")
-    from .report import write_report
+    from .results.report import write_report
     for path in all_figures(run_dir) + [write_report(run_dir)]:
         print(path)
     return 0
 
 
 def command_animate(args: argparse.Namespace) -> int:
-    from .animate import animate
+    from .figures.animate import animate
     run_dir = Path(args.run_dir)
     if not (run_dir / "results.csv").exists():
         raise UserError(f"{run_dir}: not a run directory (it has no results.csv)")
@@ -271,8 +271,8 @@ def _check_axes(axes, fmu_dir: Path) -> None:
 
 
 def command_sweep(args: argparse.Namespace) -> int:
-    from .sweep import axes_of
-    from .sweep_cluster import run_sweep
+    from .studies.sweep import axes_of
+    from .studies.sweep_dask import run_sweep
     start = time.perf_counter()
     path = find_scenario(args.scenario, SCENARIO_DIR)
     scenario = load_scenario(path)
@@ -351,20 +351,20 @@ def _listening_socket(host: str, port: int):
 
 
 def command_info(args: argparse.Namespace) -> int:
-    from .info import render, variables
+    from .hosts.info import render, variables
     rows = variables(fish_system(), _fmu_dir(args), args.name, args.causality)
     print(render(rows, args.json))
     return 0
 
 
 def command_env(args: argparse.Namespace) -> int:
-    from .hosts import export_lines
+    from .hosts.programs import export_lines
     print("\n".join(export_lines()))
     return 0
 
 
 def command_interop(args: argparse.Namespace) -> int:
-    from .interop import crosscheck, table
+    from .studies.interop import crosscheck, table
     if not (args.step > 0 and args.stop_time > args.step):
         raise UserError(f"interop: need 0 < --step < --stop-time, got {args.step:g} and {args.stop_time:g}")
     runs = crosscheck(fish_system(), _fmu_dir(args), args.stop_time, args.step)

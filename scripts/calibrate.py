@@ -16,12 +16,12 @@ import argparse
 
 from scipy.optimize import brentq
 
-from orchestrator.building import DEFAULT_BUILD_DIR, REPO, ensure_built
+from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR, REPO, ensure_built
 from orchestrator.cli import run_script
-from orchestrator.master import RunOptions, simulate
-from orchestrator.metrics import forward
-from orchestrator.scenario import Value, load_scenario
-from orchestrator.system import fish_system
+from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.results.metrics import forward
+from orchestrator.scenario.files import Value, load_scenario
+from orchestrator.cosim.system import fish_system
 
 
 def surge_speed(beta: float, scenario) -> float:

@@ -3,7 +3,7 @@
 Each study runs the co-simulation (the FMUs in build/) on a scenario written here: the
 forward gait at other tail-beat frequencies and undulation angles, the fish open loop,
 and the fish at rest in a side current. Cruise numbers come from the last whole beats
-(orchestrator.metrics.forward) plus what needs the fish's size: stride length U / (f L),
+(orchestrator.results.metrics.forward) plus what needs the fish's size: stride length U / (f L),
 slip U / V with V = f lambda the body wave's speed, and Lighthill's (1970) Froude
 efficiency eta = T U / (T U + E), E = 1/2 m_v <w^2 (V . t)> the energy the trailing edge
 sheds into the wake. Figures go to docs/validation/.
@@ -19,11 +19,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from orchestrator.building import DEFAULT_BUILD_DIR  # noqa: E402
-from orchestrator.master import simulate  # noqa: E402
-from orchestrator.metrics import column, forward, whole_cycles_window  # noqa: E402
-from orchestrator.scenario import load_scenario  # noqa: E402
-from orchestrator.system import fish_system  # noqa: E402
+from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR  # noqa: E402
+from orchestrator.cosim.master import simulate  # noqa: E402
+from orchestrator.results.metrics import column, forward, whole_cycles_window  # noqa: E402
+from orchestrator.scenario.files import load_scenario  # noqa: E402
+from orchestrator.cosim.system import fish_system  # noqa: E402
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water  # noqa: E402
 from robofish.propulsor import propulsor  # noqa: E402
 

@@ -15,14 +15,14 @@ import datetime
 import math
 from pathlib import Path
 
-from orchestrator.building import DEFAULT_BUILD_DIR, REPO, ensure_built
+from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR, REPO, ensure_built
 from orchestrator.cli import run_script
-from orchestrator.master import RunOptions, simulate
-from orchestrator.metrics import compute
-from orchestrator.rundir import versions
-from orchestrator.scenario import load_scenario
-from orchestrator.system import fish_system
-from orchestrator.verify import markdown, study
+from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.results.metrics import compute
+from orchestrator.results.folder import versions
+from orchestrator.scenario.files import load_scenario
+from orchestrator.cosim.system import fish_system
+from orchestrator.studies.convergence import markdown, study
 from robofish.lighthill import finite_span_factor
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
 from robofish.propulsor import propulsor

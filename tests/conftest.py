@@ -8,7 +8,7 @@ import tempfile
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
-from orchestrator.building import build_all
+from orchestrator.hosts.fmu_builder import build_all
 from orchestrator.cli import main
 
 
@@ -32,7 +32,7 @@ def keep_fmu_libraries_loaded():
     """fmpy's freeInstance also unloads the FMU's library, which for pythonfmu 0.7.0
     binaries corrupts the heap of a process that goes on (PythonFMU issue #228): the
     tests run many FMUs in one process, so they free instances without unloading, as
-    the master does (orchestrator/master.py, _shutdown)."""
+    the master does (orchestrator/cosim/master.py, _shutdown)."""
     original = FMU2Slave.freeInstance
     FMU2Slave.freeInstance = lambda self: self.fmi2FreeInstance(self.component)
     yield

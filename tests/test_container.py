@@ -1,4 +1,4 @@
-"""FishRobot.fmu, the whole fish as one FMU (orchestrator/container.py), against the
+"""FishRobot.fmu, the whole fish as one FMU (orchestrator/hosts/container.py), against the
 orchestrator at the container's steps: the same numbers; and what it exposes."""
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from orchestrator.container import CONTAINER_STEP
-from orchestrator.master import RunOptions, simulate
-from orchestrator.scenario import Value, load_scenario
-from orchestrator.system import fish_system
+from orchestrator.hosts.container import CONTAINER_STEP
+from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.scenario.files import Value, load_scenario
+from orchestrator.cosim.system import fish_system
 
 
 def test_the_container_exposes_the_scenario_inputs_parameters_and_the_fish(fmu_dir):

@@ -1,4 +1,4 @@
-"""The Gymnasium environments (orchestrator.envs): the API checked by Gymnasium's own
+"""The Gymnasium environments (orchestrator.studies.envs): the API checked by Gymnasium's own
 checker, seeding, the reward's definition, rendering."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import orchestrator.envs  # noqa: F401
+import orchestrator.studies.envs  # noqa: F401
 
 
 @pytest.mark.parametrize("env_id", ["RoboFish/Waypoint-v0", "RoboFish/Swim-v0"])

@@ -74,7 +74,7 @@ def test_sigterm_mid_run_keeps_what_was_simulated_and_cleans_up(fmu_dir, tmp_pat
 
 def test_sigkill_mid_run_leaves_nothing_in_the_temporary_folder_and_the_fmus_unpacked_once(fmu_dir, tmp_path):
     """Item 4: each kill left four 1.7 MB robofish_<instance>_* folders in the temporary
-    folder; the FMUs are now unpacked once into the cache (orchestrator.fmu_cache)."""
+    folder; the FMUs are now unpacked once into the cache (orchestrator.cosim.fmu_cache)."""
     scratch, cache = tmp_path / "scratch", tmp_path / "cache"
     scratch.mkdir()
     env = {"TMPDIR": str(scratch), "ROBOFISH_CACHE_DIR": str(cache)}
@@ -241,7 +241,7 @@ def test_figures_read_only_the_columns_they_draw_without_pandas(tmp_path):
     """The 3600 s run peaked at 429 MB with its figures (benchmarks/memory.py): every column
     read into a pandas frame (60 MB of pandas, whose import Arrow's to_numpy also makes
     for a column with nulls), and a wrapped yaw drawn stroke by stroke."""
-    from orchestrator.rundir import read_columns, read_results, write_results
+    from orchestrator.results.folder import read_columns, read_results, write_results
     n = 5000
     table = {"time": np.arange(n) * 0.05, "body.x": np.sin(np.arange(n)), "current.current_north": np.ones(n),
              "propulsion.theta_1": np.where(np.arange(n) % 7 == 3, np.nan, 0.5), "propulsion.tip_x": np.zeros(n)}
@@ -252,7 +252,7 @@ def test_figures_read_only_the_columns_they_draw_without_pandas(tmp_path):
     for name, values in columns.items():
         assert np.array_equal(values, whole[name].to_numpy(), equal_nan=True)
     assert np.isnan(columns["propulsion.theta_1"]).sum() == len(range(3, n, 7))
-    code = ("import sys; from orchestrator.rundir import read_columns; from orchestrator import plots; "
+    code = ("import sys; from orchestrator.results.folder import read_columns; from orchestrator.figures import plots; "
             f"read_columns({str(tmp_path)!r}, plots.FIGURE_COLUMNS); print('pandas' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
 
@@ -260,7 +260,7 @@ def test_figures_read_only_the_columns_they_draw_without_pandas(tmp_path):
 def test_long_results_are_read_for_figures_every_kth_row(tmp_path):
     """The figures of a run longer than plots.FIGURE_ROWS read every k-th row (bounded
     memory); the rows read are the file's own."""
-    from orchestrator.rundir import read_results, write_results
+    from orchestrator.results.folder import read_results, write_results
     n = 20_011
     write_results(tmp_path, {"time": np.arange(n) * 0.05, "body.x": np.sin(np.arange(n))}, {"time": "s", "body.x": "m"})
     whole, _ = read_results(tmp_path)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 
-from orchestrator.building import REPO, build_controller
+from orchestrator.hosts.fmu_builder import REPO, build_controller
 from orchestrator.cli import main
 
 

@@ -14,11 +14,11 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.ssp.ssd import read_ssd
 
-from orchestrator import hosts
-from orchestrator.building import SSP_NAME
-from orchestrator.interop import CASE, TRAJECTORY, crosscheck, orchestrator_run
-from orchestrator.ssp import read_wiring, write_ssp
-from orchestrator.system import fish_system
+from orchestrator.hosts import programs as hosts
+from orchestrator.hosts.fmu_builder import SSP_NAME
+from orchestrator.studies.interop import CASE, TRAJECTORY, crosscheck, orchestrator_run
+from orchestrator.hosts.ssp import read_wiring, write_ssp
+from orchestrator.cosim.system import fish_system
 from robofish.interface import COMMUNICATION_STEPS
 
 AGREEMENT = 1e-6

@@ -11,7 +11,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from orchestrator.building import FMU_SRC, SCRIPTS
+from orchestrator.hosts.fmu_builder import FMU_SRC, SCRIPTS
 
 # One step of every FMU kernel from fixed, non-trivial inputs, printed as JSON.
 PROBE = r"""

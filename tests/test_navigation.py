@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import UserError
-from orchestrator.waypoints import read_waypoints
+from orchestrator.scenario.waypoints import read_waypoints
 from robofish.body import body_model
 from robofish.controller import Controller, ControllerSettings, format_waypoints, parse_waypoints
 from robofish.parameters import Fish, Water

@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 
 from orchestrator.errors import UserError
-from orchestrator.master import RunOptions, resolve_steps, simulate
-from orchestrator.rundir import read_results
-from orchestrator.scenario import Scenario, ScenarioError, Value, load_scenario
-from orchestrator.system import fish_system
+from orchestrator.cosim.master import RunOptions, resolve_steps, simulate
+from orchestrator.results.folder import read_results
+from orchestrator.scenario.files import Scenario, ScenarioError, Value, load_scenario
+from orchestrator.cosim.system import fish_system
 
 
 def scenario_file(tmp_path, text, name="s.csv"):

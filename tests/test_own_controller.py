@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from orchestrator.building import REPO, build_controller, validation_problems
+from orchestrator.hosts.fmu_builder import REPO, build_controller, validation_problems
 from orchestrator.cli import main
-from orchestrator.rundir import read_results
+from orchestrator.results.folder import read_results
 
 EXAMPLE = REPO / "examples" / "my_controller.py"
 

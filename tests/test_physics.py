@@ -88,7 +88,7 @@ def test_kinetic_energy_is_conserved_without_forces_drag_and_gravity():
 
 
 def gvect(weight, buoyancy, z_b, phi, theta):
-    """Fossen's gvect written out for r_g = 0, r_b = [0, 0, z_b] (MODEL.md)."""
+    """Fossen's gvect written out for r_g = 0, r_b = [0, 0, z_b] (Fossen 2011 eq. 4.6)."""
     d = weight - buoyancy
     return np.array([d * math.sin(theta), -d * math.cos(theta) * math.sin(phi),
                      -d * math.cos(theta) * math.cos(phi),

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from orchestrator import plots
-from orchestrator.animate import animate
-from orchestrator.rundir import read_results
+from orchestrator.figures import plots
+from orchestrator.figures.animate import animate
+from orchestrator.results.folder import read_results
 
 EXPECTED = {"forward": {"surge_speed"}, "zigzag": {"zigzag"}, "trajectory": {"position_error", "attitude_error"},
             "turning_circle": set()}

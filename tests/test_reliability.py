@@ -17,9 +17,9 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from orchestrator.errors import UserError
-from orchestrator.master import RunOptions, simulate
-from orchestrator.scenario import ScenarioError, Value, load_scenario, parse_assignment
-from orchestrator.system import fish_system
+from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.scenario.files import ScenarioError, Value, load_scenario, parse_assignment
+from orchestrator.cosim.system import fish_system
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.rundir import read_results
+from orchestrator.results.folder import read_results
 from robofish.parameters import Thrust
 
 

@@ -1,4 +1,4 @@
-"""The stepping Python API (orchestrator.stepping): the same run as `orchestrator run`,
+"""The stepping Python API (orchestrator.cosim.stepping): the same run as `orchestrator run`,
 bit for bit; inputs held by name; a reset that repeats the run; bad calls refused."""
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import UserError
-from orchestrator.rundir import read_results
-from orchestrator.stepping import Simulation
+from orchestrator.results.folder import read_results
+from orchestrator.cosim.stepping import Simulation
 
 
 def test_stepping_a_scenario_gives_the_runs_results_bit_for_bit(run_scenario, fmu_dir):

@@ -15,8 +15,8 @@ import pandas as pd
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.scenario import load_scenario
-from orchestrator.sweep import axes_of, points
+from orchestrator.scenario.files import load_scenario
+from orchestrator.studies.sweep import axes_of, points
 
 SWEEP = ["sweep", "forward", "--stop-time", "3", "--quiet",
          "--grid", "controller.frequency [Hz]=0.5:1.5:3",

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from orchestrator.master import RunOptions, simulate
-from orchestrator.scenario import load_scenario
-from orchestrator.system import fish_system
+from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.scenario.files import load_scenario
+from orchestrator.cosim.system import fish_system
 from robofish.added_mass import appendage_added_mass, plate_added_mass
 from robofish.body import body_model, initial_state
 from robofish.damping import LAMINAR, drag_model, fin_plates, skin_friction, turbulent_friction

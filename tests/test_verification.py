@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from orchestrator.master import RunOptions, simulate
-from orchestrator.monolithic import simulate_monolithic
-from orchestrator.rundir import read_results
-from orchestrator.scenario import load_scenario
-from orchestrator.system import fish_system
-from orchestrator.verify import errors, study
+from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.cosim.monolithic import simulate_monolithic
+from orchestrator.results.folder import read_results
+from orchestrator.scenario.files import load_scenario
+from orchestrator.cosim.system import fish_system
+from orchestrator.studies.convergence import errors, study
 from robofish.integrators import integrate
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
 from robofish.propulsor import propulsor

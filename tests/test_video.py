@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.scenario import load_scenario
+from orchestrator.scenario.files import load_scenario
 from orchestrator.video.analyze import Settings, analyze
 from orchestrator.video.kinematics import despike, peak_to_peak, spectral_frequency
 from orchestrator.video.render import Look, render_video

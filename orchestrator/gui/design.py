@@ -15,13 +15,13 @@ import numpy as np
 
 from robofish.parameters import Fish, flatten, unflatten
 
-from .. import fishdraw
+from ..figures import fishdraw
 from ..errors import UserError
-from ..master import RunOptions, timeline
-from ..monolithic import resolve_without_fmus
-from ..scenario import Value, load_scenario
-from ..system import fish_system
-from ..units import CONVERSIONS
+from ..cosim.master import RunOptions, timeline
+from ..cosim.monolithic import resolve_without_fmus
+from ..scenario.files import Value, load_scenario
+from ..cosim.system import fish_system
+from ..scenario.units import CONVERSIONS
 
 
 @dataclass(frozen=True)
@@ -185,8 +185,8 @@ def scenario_text(design: dict, base: Path) -> str:
     import csv
     import io
 
-    from ..scenario import SETTING
-    from ..units import split_name_unit
+    from ..scenario.files import SETTING
+    from ..scenario.units import split_name_unit
 
     targets = {c.target for c in CONTROLS}
     kept, table = [], []

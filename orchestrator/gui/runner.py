@@ -1,7 +1,7 @@
 """One designer run in its own process: `python -m orchestrator.gui.runner RUN_DIR`.
 
 Reads RUN_DIR/job.json (base scenario, the design's values, stop time, FMU folder),
-runs the co-simulation of the real FMUs into RUN_DIR (orchestrator.runs.execute),
+runs the co-simulation of the real FMUs into RUN_DIR (orchestrator.run.execute),
 writing RUN_DIR/progress.json as it goes, then RUN_DIR/animation.json: the fish's 3D
 outline (hull top and side outline, tail chain, fin) at ANIMATION_FPS, in plot axes
 (east, north, up) [m], for the page's WebGL view. A process per run keeps runs apart
@@ -17,13 +17,13 @@ import numpy as np
 
 from robofish.kinematics import rotation_matrix
 
-from .. import fishdraw
-from ..animate import frames_of
+from ..figures import fishdraw
+from ..figures.animate import frames_of
 from ..errors import RunError, UserError
-from ..master import RunOptions
-from ..rundir import atomic_write, read_results
-from ..runs import execute
-from ..scenario import Value, load_scenario
+from ..cosim.master import RunOptions
+from ..results.folder import atomic_write, read_results
+from ..run import execute
+from ..scenario.files import Value, load_scenario
 
 ANIMATION_FPS = 10.0
 

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserError
-from ..rundir import atomic_write
+from ..results.folder import atomic_write
 from . import MAX_PIXELS
 from .figures import STILLS, Still
 from .frames import Footage, open_footage, prefetched

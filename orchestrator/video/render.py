@@ -20,10 +20,10 @@ import numpy as np
 from scipy.ndimage import gaussian_filter
 from scipy.signal import detrend
 
-from .. import fishdraw
-from ..animate import frames_of
+from ..figures import fishdraw
+from ..figures.animate import frames_of
 from ..errors import UserError
-from ..rundir import atomic_write, read_results
+from ..results.folder import atomic_write, read_results
 from .kinematics import peak_to_peak, upward_crossings
 
 SUPERSAMPLE = 4            # the silhouette is drawn at 4x and averaged down (anti-aliasing)

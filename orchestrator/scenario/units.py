@@ -1,12 +1,12 @@
 """Units at the user's edge: scenario headers and --set values may use degrees or
-other non-SI units; inside, everything is SI (MODEL.md). A unit is written in
+other non-SI units; inside, everything is SI (docs/model.md). A unit is written in
 brackets after a name, e.g. `controller.psi_ref [deg]`."""
 from __future__ import annotations
 
 import math
 import re
 
-from .errors import UserError
+from ..errors import UserError
 
 # user unit -> (SI unit, factor to SI)
 CONVERSIONS = {

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 
-from .system import SNAME_ETA, SNAME_NU, SNAME_TAU, System
+from ..cosim.system import SNAME_ETA, SNAME_NU, SNAME_TAU, System
 
 NAME = "FishRobot"
 CONTAINER_STEP = 0.01     # [s]: the propulsion's and the body's

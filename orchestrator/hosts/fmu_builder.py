@@ -7,11 +7,11 @@ dependencies (no direct feedthrough), the parameters' min and max from their rec
 ranges, and turns the "[unit]" that ends each variable description into an FMI `unit`
 with its `<UnitDefinitions>` entry and SI base units. The FMUs are built with
 canGetAndSetFMUstate and canSerializeFMUstate (robofish_fmi: FMU state), their
-Python modules are named for the build (`_stage`), and the FMI guard (orchestrator.guard)
+Python modules are named for the build (`_stage`), and the FMI guard (orchestrator.hosts.guard)
 is put in front of pythonfmu's Linux binary.
 An FMU whose sources have not changed since its last build is left as it is.
-`build_all` then writes `fish.ssp` beside the FMUs (orchestrator.ssp) and the whole fish
-as one FMU, FishRobot.fmu (orchestrator.container).
+`build_all` then writes `fish.ssp` beside the FMUs (orchestrator.hosts.ssp) and the whole fish
+as one FMU, FishRobot.fmu (orchestrator.hosts.container).
 """
 from __future__ import annotations
 
@@ -27,9 +27,9 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from .guard import SOURCE as GUARD_SOURCE, guard_members
-from .waiting import announced
+from ..waiting import announced
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 FMU_SRC = REPO / "fmu_src"
 DEFAULT_BUILD_DIR = REPO / "build"
 SCENARIO_DIR = REPO / "scenarios"          # the shipped scenarios
@@ -37,7 +37,7 @@ SCRIPTS = {"FishCurrent": "fish_current.py", "FishBody": "fish_body.py",
            "FishPropulsion": "fish_propulsion.py", "FishController": "fish_controller.py"}
 HASH_NAME = "resources/source_sha256.txt"
 SSP_NAME = "fish.ssp"
-CONTAINER_NAME = "FishRobot.fmu"     # the whole fish as one FMU (orchestrator.container)
+CONTAINER_NAME = "FishRobot.fmu"     # the whole fish as one FMU (orchestrator.hosts.container)
 UNIT = re.compile(r"\[([^\[\]]+)\]\s*$")
 
 
@@ -182,7 +182,7 @@ def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False, source: Pa
         variables = len(read_model_description(str(target)).modelVariables)
         built.append(BuiltFmu(name, target, variables, target.stat().st_size, rebuilt))
     from .ssp import write_ssp
-    from .system import fish_system
+    from ..cosim.system import fish_system
     write_ssp(fish_system(), out_dir, out_dir / SSP_NAME)
     container = out_dir / CONTAINER_NAME
     if any(fmu.rebuilt for fmu in built) or not container.exists():
@@ -191,11 +191,11 @@ def build_all(out_dir: Path = DEFAULT_BUILD_DIR, force: bool = False, source: Pa
 
 
 def _write_container(out_dir: Path) -> None:
-    """FishRobot.fmu from the FMUs in `out_dir` (orchestrator.container), quietly; its
+    """FishRobot.fmu from the FMUs in `out_dir` (orchestrator.hosts.container), quietly; its
     working folder removed."""
     import logging
     from .container import write_container
-    from .system import fish_system
+    from ..cosim.system import fish_system
     for name in ("fmu_manipulation_toolbox", "FMUContainer"):
         logging.getLogger(name).setLevel(logging.ERROR)
     write_container(fish_system(), out_dir)
@@ -299,7 +299,7 @@ def ensure_built(out_dir: Path = DEFAULT_BUILD_DIR, quiet: bool = False) -> None
     digest = source_hash()
     fmus = [out_dir / f"{name}.fmu" for name in SCRIPTS]
     ssp = out_dir / SSP_NAME
-    inputs = fmus + [Path(__file__).with_name("system.py"), Path(__file__).with_name("ssp.py")]
+    inputs = fmus + [Path(__file__).parents[1] / "cosim" / "system.py", Path(__file__).with_name("ssp.py")]
     if (all(_stamp(f) == digest for f in fmus) and ssp.exists() and (out_dir / CONTAINER_NAME).exists()
             and ssp.stat().st_mtime >= max(p.stat().st_mtime for p in inputs)):
         return

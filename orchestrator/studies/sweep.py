@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
-from .scenario import Scenario, ScenarioError, Value, load_scenario, parse_number, split_name_unit
+from ..errors import UserError
+from ..scenario.files import Scenario, ScenarioError, Value, load_scenario, parse_number, split_name_unit
 
 DISTRIBUTIONS = {"uniform": 2, "normal": 2, "loguniform": 2, "choice": None}
 CALL = re.compile(r"^\s*(\w+)\s*\((.*)\)\s*$")
@@ -154,10 +154,10 @@ def point_key(scenario_text: str, options: dict, point: dict) -> str:
 def run_point(index: int, key: str, scenario_name: str, scenario_text: str, options: dict, point: dict,
               axes: dict[str, tuple[str, str | None]], fmus: dict[str, bytes], keep: str | None) -> dict:
     """One sweep point in this worker process; always returns its row."""
-    from .fmu_cache import stored_archives
-    from .master import RunOptions, simulate
-    from .metrics import compute
-    from .system import fish_system
+    from ..cosim.fmu_cache import stored_archives
+    from ..cosim.master import RunOptions, simulate
+    from ..results.metrics import compute
+    from ..cosim.system import fish_system
 
     start = time.perf_counter()
     row = {"point": index, "key": key, **point, "status": "failed", "error": None}
@@ -180,7 +180,7 @@ def run_point(index: int, key: str, scenario_name: str, scenario_text: str, opti
                 else:
                     row[name] = value
         if keep:
-            from .rundir import write_results
+            from ..results.folder import write_results
             out = Path(keep) / f"{index:05d}"
             out.mkdir(parents=True, exist_ok=True)
             write_results(out, result.columns, result.units)

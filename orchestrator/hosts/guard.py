@@ -16,7 +16,7 @@ import sysconfig
 import tempfile
 from pathlib import Path
 
-SOURCE = Path(__file__).resolve().parents[1] / "fmu_src" / "guard" / "fmi2_guard.c"
+SOURCE = Path(__file__).resolve().parents[2] / "fmu_src" / "guard" / "fmi2_guard.c"
 PLATFORM = "linux64"
 MARKER = "resources/fmi_guard.txt"     # in a guarded FMU: the path of pythonfmu's library
 

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import hosts
-from .master import RunOptions, simulate
-from .scenario import Scenario, Value
-from .ssp import write_ssp
-from .system import System
+from ..hosts import programs as hosts
+from ..cosim.master import RunOptions, simulate
+from ..scenario.files import Scenario, Value
+from ..hosts.ssp import write_ssp
+from ..cosim.system import System
 
 TRAJECTORY = ("body.x", "body.y", "body.psi", "body.u", "body.v", "body.r")
 # The case: heading hold (north) in a gusty cross current from the west, so that every

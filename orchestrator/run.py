@@ -11,12 +11,12 @@ from pathlib import Path
 from typing import Callable
 
 from .errors import RunError
-from .fishdraw import fish_geometry
-from .master import RunOptions, simulate
-from .metrics import compute
-from .rundir import clear_run_outputs, versions, write_results, write_summary
-from .scenario import Scenario
-from .system import fish_system
+from .figures.fishdraw import fish_geometry
+from .cosim.master import RunOptions, simulate
+from .results.metrics import compute
+from .results.folder import clear_run_outputs, versions, write_results, write_summary
+from .scenario.files import Scenario
+from .cosim.system import fish_system
 from .waiting import announced
 
 SUMMARY_SCHEMA = 2      # summary.json's layout: 2 keeps the metrics in their own block ("metrics")
@@ -36,7 +36,7 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
             "versions": versions()}
     try:
         if fmu_dir is None:
-            from .monolithic import simulate_monolithic      # scipy: 1 s to import, only when asked
+            from .cosim.monolithic import simulate_monolithic      # scipy: 1 s to import, only when asked
             with announced(f"running {scenario.name} as the monolithic reference (no progress bar)", not quiet):
                 result = simulate_monolithic(fish_system(), scenario, options)
         else:
@@ -89,8 +89,8 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
     try:
         write_summary(out_dir, summary)
         if plots and summary["status"] == "ok":
-            from .plots import all_figures
-            from .report import write_report
+            from .figures.plots import all_figures
+            from .results.report import write_report
             with announced(f"drawing the figures and report.html in {out_dir}", not quiet):
                 all_figures(out_dir)
                 write_report(out_dir)

@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .master import RunOptions, resolve_steps, simulate
-from .metrics import BIAS, forward
-from .monolithic import simulate_monolithic
-from .scenario import Scenario
-from .system import System
+from ..cosim.master import RunOptions, resolve_steps, simulate
+from ..results.metrics import BIAS, forward
+from ..cosim.monolithic import simulate_monolithic
+from ..scenario.files import Scenario
+from ..cosim.system import System
 
 FACTORS = (1, 2, 4)
 SCALED = ("current", "propulsion", "body")

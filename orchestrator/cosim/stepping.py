@@ -1,7 +1,7 @@
 """Step the fish from Python: the system loaded once, inputs set by name, time advanced
 by the caller, outputs read by name, a reset to the start without reloading.
 
-    from orchestrator.stepping import Simulation
+    from orchestrator.cosim.stepping import Simulation
 
     with Simulation("forward", stop_time=30.0) as sim:
         sim.set("controller.frequency", 1.5)          # SI: Hz
@@ -27,11 +27,11 @@ import numpy as np
 
 from fmpy.fmi1 import FMICallException
 
-from .building import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
+from ..hosts.fmu_builder import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
 from .checks import check_range
-from .errors import RunError, UserError
+from ..errors import RunError, UserError
 from .master import STEP_TOLERANCE, CoSimulation, RunOptions
-from .scenario import Scenario, Value, find_scenario, load_scenario
+from ..scenario.files import Scenario, Value, find_scenario, load_scenario
 from .system import System, fish_system
 
 if TYPE_CHECKING:

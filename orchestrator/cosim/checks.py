@@ -1,6 +1,6 @@
 """Range checks of a run's settings before any step, against the FMUs' model
 descriptions: a value below a variable's `min` or above its `max` (written at build
-time from the parameter records' ranges, orchestrator.building) is one line naming the
+time from the parameter records' ranges, orchestrator.hosts.fmu_builder) is one line naming the
 file line or option that set it, and exit code 2. What a model description cannot say
 (an open bound such as a length > 0, a rule across parameters) the FMU checks itself at
 fmi2ExitInitializationMode, and the master relays its error the same way; the master
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import UserError
+from ..errors import UserError
 
 
 def check_range(var, value: float, where: str) -> None:

@@ -22,7 +22,7 @@ import numpy as np
 
 from robofish.controller import WAYPOINT_FIELDS, format_waypoints
 
-from .errors import UserError
+from ..errors import UserError
 from .units import convert, split_name_unit
 
 UNITS = {"north": "m", "east": "m", "depth": "m", "speed": "m/s"}

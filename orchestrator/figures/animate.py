@@ -22,8 +22,8 @@ from robofish.kinematics import rotation_matrix
 from robofish.parameters import Fish
 
 from . import fishdraw
-from .errors import UserError
-from .rundir import read_results
+from ..errors import UserError
+from ..results.folder import read_results
 
 VIEWS = ("top", "3d")
 FORMATS = ("gif", "mp4")

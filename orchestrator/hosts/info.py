@@ -9,8 +9,8 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from .errors import UserError, suggest
-from .system import System
+from ..errors import UserError, suggest
+from ..cosim.system import System
 
 FIELDS = ("instance", "fmu", "name", "causality", "type", "unit", "start", "min", "max", "description")
 

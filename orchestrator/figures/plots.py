@@ -22,8 +22,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import fishdraw  # noqa: E402
-from .metrics import FREQUENCY, column, heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
-from .rundir import atomic_write, read_columns  # noqa: E402
+from ..results.metrics import FREQUENCY, column, heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
+from ..results.folder import atomic_write, read_columns  # noqa: E402
 
 SNAME = {"x": "north x", "y": "east y", "z": "depth z", "phi": "roll phi", "theta": "pitch theta",
          "psi": "yaw psi", "u": "surge u", "v": "sway v", "w": "heave w", "p": "roll rate p",

@@ -1,10 +1,10 @@
-"""Gymnasium environments of the robotic fish, registered on `import orchestrator.envs`:
+"""Gymnasium environments of the robotic fish, registered on `import orchestrator.studies.envs`:
 
 - `RoboFish/Waypoint-v0`: swim to a target placed 3-6 m away, within 90 deg of the
   fish's initial heading (drawn at each reset from the episode's seed).
 - `RoboFish/Swim-v0`: swim north at a speed drawn at each reset (0.2-0.45 m/s).
 
-Both run the co-simulation of the four FMUs (orchestrator.stepping) with the controller
+Both run the co-simulation of the four FMUs (orchestrator.cosim.stepping) with the controller
 in open loop (mode 0): the action is the tail's own command, every control period
 (0.1 s): tail-beat frequency [Hz] in [0, 2.5], undulation angle [rad] in [0, pi/2],
 bias [rad] in [-pi/4, pi/4] (the range the heading hold uses for corners). A current
@@ -35,10 +35,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .errors import RunError
-from .fishdraw import hull_outline, tail_chain, to_ned
-from .master import RunOptions
-from .stepping import Simulation
+from ..errors import RunError
+from ..figures.fishdraw import hull_outline, tail_chain, to_ned
+from ..cosim.master import RunOptions
+from ..cosim.stepping import Simulation
 from robofish.parameters import Fish
 
 CONTROL_PERIOD = 0.1                  # s: one action

@@ -10,8 +10,8 @@ from typing import Callable
 
 import pandas as pd
 
-from .errors import UserError
-from .rundir import atomic_write
+from ..errors import UserError
+from ..results.folder import atomic_write
 from .sweep import Axis, point_key, points, run_point
 
 FMU_NAMES = ("FishCurrent.fmu", "FishController.fmu", "FishPropulsion.fmu", "FishBody.fmu")

@@ -24,7 +24,7 @@ from xml.etree import ElementTree
 
 from fmpy import read_model_description
 
-from .system import Component, Connection, System
+from ..cosim.system import Component, Connection, System
 
 NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

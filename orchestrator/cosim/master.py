@@ -39,14 +39,14 @@ from fmpy.fmi1 import FMICallException, calloc, free
 
 from . import saved_state
 from .checks import check_range
-from .errors import RunError, UserError, suggest
+from ..errors import RunError, UserError, suggest
 from .fmi_calls import FmiCalls
 from .fmu_cache import unpacked
 from .result_rows import ResultRows
-from .guard import MARKER as GUARD_MARKER
-from .scenario import COUPLINGS, Scenario, Series, Value
+from ..hosts.guard import MARKER as GUARD_MARKER
+from ..scenario.files import COUPLINGS, Scenario, Series, Value
 from .system import System
-from .units import convert
+from ..scenario.units import convert
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -392,7 +392,7 @@ class _StepPlan:
         self.scheduled_view = self.calls.inputs[self.n_conn:]
         self.schedule = inst.schedule                  # [step, input]
         self.held = False                              # scheduled inputs held at values of the caller's
-        self.held_at = np.zeros(0, dtype=np.intp)      # (orchestrator.stepping): their places, their values
+        self.held_at = np.zeros(0, dtype=np.intp)      # (orchestrator.cosim.stepping): their places, their values
         self.held_values = np.zeros(0)
 
 
@@ -402,7 +402,7 @@ class CoSimulation:
     bound: nothing instantiated), `start`ed (instantiated, parameters set, initialised,
     the initial outputs read), stepped one base tick at a time (`tick`), `close`d
     (terminated and freed, whatever state they are in). `simulate` runs it to the stop
-    time; orchestrator.stepping lets a caller step it."""
+    time; orchestrator.cosim.stepping lets a caller step it."""
 
     def __init__(self, system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions) -> None:
         self.system, self.options = system, options

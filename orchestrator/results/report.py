@@ -8,7 +8,7 @@ import html
 import json
 from pathlib import Path
 
-from .rundir import atomic_write
+from .folder import atomic_write
 
 UNITS = (("_m_s", "m/s"), ("_deg", "deg"), ("_hz", "Hz"), ("_mb", "MB"), ("_s", "s"), ("_m", "m"))
 FIGURES = ("position", "attitude", "velocity_linear", "velocity_angular", "position_error", "attitude_error",

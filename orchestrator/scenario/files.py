@@ -19,7 +19,7 @@ every instance that has it), optionally with a [unit]; `step.INSTANCE` is that F
 communication step [s]. Columns are `time` plus `instance.variable [unit]`; rows are
 breakpoints, held until the next row (zero-order hold) unless the column is listed
 in `linear`. Names and units are checked against the FMUs when the run starts.
-`waypoints` names the waypoint file of the path mode (orchestrator.waypoints),
+`waypoints` names the waypoint file of the path mode (orchestrator.scenario.waypoints),
 relative to the scenario; `fmu.INSTANCE = path/My.fmu` runs that FMU in the place of
 the system's instance (when its variables fit the connections).
 """
@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError, suggest
+from ..errors import UserError, suggest
 from .units import split_name_unit
 
 SETTING = re.compile(r"^#\s*([A-Za-z_*][\w.*]*)\s*(\[[^\]]*\])?\s*=\s*(.*?)\s*$")
@@ -163,7 +163,7 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
         if text not in COUPLINGS:
             raise ScenarioError(f"{where}: coupling must be one of {', '.join(COUPLINGS)}, got '{text}'")
         scenario.coupling = text
-    elif key == "waypoints":                     # the path of controller mode 5 (orchestrator.waypoints)
+    elif key == "waypoints":                     # the path of controller mode 5 (orchestrator.scenario.waypoints)
         from .waypoints import waypoints_parameter
         try:
             scenario.parameters["*.waypoints"] = Value(waypoints_parameter(scenario.path.parent / text), None, where)

@@ -1,0 +1,1 @@
+"""A run's folder: results.csv and summary.json, the metrics, report.html."""

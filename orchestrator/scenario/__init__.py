@@ -1,0 +1,1 @@
+"""Scenario files, their units and waypoint files."""
