@@ -1,8 +1,8 @@
 """The FMI 2.0 contract on the paths a host can take beyond the happy one, through
 fmpy's FMU2Slave: the status each call returns, the message logged with it, and the
 instance's state afterwards (the FMI guard, fmu_src/guard/fmi2_guard.c, and
-robofish_fmi's error handling). One test per row of the table in the integrators'
-section of the README."""
+robofish_fmi's error handling). One test per row of the table "Statuses a host can
+rely on" in docs/fmus.md."""
 from __future__ import annotations
 
 import math

@@ -34,7 +34,7 @@ CASES = {
         look=Look(fps=30, noise=4, texture=8)),
 }
 
-ANGLE_TOLERANCE = 3.0      # deg, the bound: measured errors 0.7-2.9 deg (README's table)
+ANGLE_TOLERANCE = 3.0      # deg, the bound: measured errors 0.7-2.9 deg (docs/video.md's table)
 PIVOT_TOLERANCE = 0.03     # of the length: measured 0-0.02
 # The known limit: a tail that bends from 75 % and ends in a forked fin, a 20 px chord from the
 # bending point to the fork, where a pixel's error in the bending point moves the angle 2.5 deg:

@@ -1,5 +1,5 @@
 """robofish: the physics of a biomimetic robotic fish (Majeed & Ali 2014), pure functions
-and frozen parameter records with no FMI import. See MODEL.md for the equations.
+and frozen parameter records with no FMI import. docs/model.md gathers the equations.
 
 Modules: parameters (records and ranges), kinematics, rigid_body, added_mass, damping,
 restoring, current, body (6-DOF ODE), servo, tail, lighthill, propulsor (propulsion

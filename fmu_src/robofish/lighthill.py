@@ -1,7 +1,7 @@
 """Caudal-fin reactive force by Lighthill's large-amplitude elongated-body theory.
 
 Sources: Lighthill (1971) Proc. R. Soc. B 179, 125-138, eq. 21 (the reactive force at
-the trailing edge); paper eq. 37; MODEL.md. With t the fin's unit tangent toward the
+the trailing edge); paper eq. 37. With t the fin's unit tangent toward the
 head and V the trailing edge's velocity relative to the water, w = V_y t_x - V_x t_y
 is the velocity normal to the fin, and the force on the fish is
 F = m_v w [V_y, -V_x] - 1/2 m_v w^2 t, m_v = pi/4 rho s^2 beta kappa the virtual mass

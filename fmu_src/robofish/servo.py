@@ -1,6 +1,6 @@
 """Position servo of one tail joint: second-order response with rate and angle limits.
 
-Model (MODEL.md, propulsion): theta_ddot = wn^2 (sat(theta_cmd) - theta) - 2 zeta wn theta_dot,
+Model (a second-order position servo): theta_ddot = wn^2 (sat(theta_cmd) - theta) - 2 zeta wn theta_dot,
 sat() clips the command to +-max_angle (the angle limit), and the acceleration is
 cut to zero while |theta_dot| is at max_rate and pushing past it (the rate limit). A
 fixed-step integrator also clips theta_dot to +-max_rate after each step (`clip_rate_into`).

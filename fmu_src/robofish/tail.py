@@ -1,6 +1,6 @@
 """Tail kinematics of the N-link tail and the travelling-wave gait that commands it.
 
-Geometry (MODEL.md, paper Figs. 5-6): joint 0 sits at the hull's rear tip x0 = -a on
+Geometry (paper Figs. 5-6): joint 0 sits at the hull's rear tip x0 = -a on
 the centre line; link j of length l_j ends at p_j = p_{j-1} - l_j [cos Th_j, sin Th_j],
 Th_j = theta_1 + ... + theta_j (theta_j the relative joint angles, positive about the
 body z axis, i.e. tail tip toward port). The caudal fin is rigid on the last link, its
