@@ -9,7 +9,7 @@ import sys
 import time
 
 from orchestrator.hosts.fmu_builder import FMU_SRC, SCRIPTS
-from orchestrator.cosim.master import RunOptions, resolve_steps
+from orchestrator.cosim.plan import RunOptions, resolve_steps
 from orchestrator.cosim.monolithic import resolve_without_fmus
 from orchestrator.scenario.files import Scenario
 from orchestrator.cosim.system import System

@@ -33,7 +33,8 @@ sys.path.insert(0, str(HERE.parent))
 from benchmarks.inprocess import run_in_process  # noqa: E402
 from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR, REPO, ensure_built  # noqa: E402
 from orchestrator.cli import run_script  # noqa: E402
-from orchestrator.cosim.master import RunOptions, simulate  # noqa: E402
+from orchestrator.cosim.master import simulate  # noqa: E402
+from orchestrator.cosim.plan import RunOptions  # noqa: E402
 from orchestrator.scenario.files import load_scenario, parse_assignment  # noqa: E402
 from orchestrator.cosim.system import fish_system  # noqa: E402
 

@@ -34,7 +34,7 @@ from pathlib import Path
 from .hosts.fmu_builder import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
 from .waiting import announced
 from .errors import UserError
-from .cosim.master import RunOptions
+from .cosim.plan import RunOptions
 from .results.folder import prepare
 from .scenario.files import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
 from .cosim.system import fish_system

@@ -12,7 +12,8 @@ from typing import Callable
 
 from .errors import RunError
 from .figures.fishdraw import fish_geometry
-from .cosim.master import RunOptions, simulate
+from .cosim.master import simulate
+from .cosim.plan import RunOptions
 from .results.metrics import compute
 from .results.folder import clear_run_outputs, versions, write_results, write_summary
 from .scenario.files import Scenario

@@ -18,7 +18,8 @@ from scipy.optimize import brentq
 
 from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR, REPO, ensure_built
 from orchestrator.cli import run_script
-from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.cosim.master import simulate
+from orchestrator.cosim.plan import RunOptions
 from orchestrator.results.metrics import forward
 from orchestrator.scenario.files import Value, load_scenario
 from orchestrator.cosim.system import fish_system

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR, REPO, ensure_built
 from orchestrator.cli import run_script
-from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.cosim.master import simulate
+from orchestrator.cosim.plan import RunOptions
 from orchestrator.results.metrics import compute
 from orchestrator.results.folder import versions
 from orchestrator.scenario.files import load_scenario

@@ -10,7 +10,8 @@ import pytest
 from fmpy import read_model_description
 
 from orchestrator.hosts.container import CONTAINER_STEP
-from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.cosim.master import simulate
+from orchestrator.cosim.plan import RunOptions
 from orchestrator.scenario.files import Value, load_scenario
 from orchestrator.cosim.system import fish_system
 

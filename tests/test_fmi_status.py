@@ -12,7 +12,7 @@ import textwrap
 
 import pytest
 
-from fmi_host import DISCARD, ERROR, FATAL, OK, Host
+from fmi_host import DISCARD, ERROR, OK, Host
 
 @pytest.fixture
 def host(fmu_dir):

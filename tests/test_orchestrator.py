@@ -12,7 +12,8 @@ import pandas as pd
 import pytest
 
 from orchestrator.errors import UserError
-from orchestrator.cosim.master import RunOptions, resolve_steps, simulate
+from orchestrator.cosim.master import simulate
+from orchestrator.cosim.plan import RunOptions, resolve_steps
 from orchestrator.results.folder import read_results
 from orchestrator.scenario.files import Scenario, ScenarioError, Value, load_scenario
 from orchestrator.cosim.system import fish_system

@@ -17,7 +17,8 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from orchestrator.errors import UserError
-from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.cosim.master import simulate
+from orchestrator.cosim.plan import RunOptions
 from orchestrator.scenario.files import ScenarioError, Value, load_scenario, parse_assignment
 from orchestrator.cosim.system import fish_system
 

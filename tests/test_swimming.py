@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.cosim.master import simulate
+
+from orchestrator.cosim.plan import RunOptions
 from orchestrator.scenario.files import load_scenario
 from orchestrator.cosim.system import fish_system
 from robofish.added_mass import appendage_added_mass, plate_added_mass

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from orchestrator.cosim.master import RunOptions, simulate
+from orchestrator.cosim.master import simulate
+
+from orchestrator.cosim.plan import RunOptions
 from orchestrator.cosim.monolithic import simulate_monolithic
 from orchestrator.results.folder import read_results
 from orchestrator.scenario.files import load_scenario

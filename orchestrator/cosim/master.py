@@ -20,7 +20,6 @@ one place and always ends with terminate and freeInstance, also on an error.
 """
 from __future__ import annotations
 
-import functools
 import math
 import re
 import signal
@@ -29,7 +28,7 @@ import time
 from time import perf_counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
 import numpy as np
 from fmpy import read_model_description
@@ -37,81 +36,18 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error)
 from fmpy.fmi1 import FMICallException, calloc, free
 
+from ..errors import RunError, UserError
+from ..hosts.guard import MARKER as GUARD_MARKER
+from ..scenario.files import COUPLINGS, Scenario
 from . import saved_state
-from .checks import check_range
-from ..errors import RunError, UserError, suggest
 from .fmi_calls import FmiCalls
 from .fmu_cache import unpacked
+from .plan import RunOptions, Schedule, driven_series, resolve_parameters, timeline, variable_of
 from .result_rows import ResultRows
-from ..hosts.guard import MARKER as GUARD_MARKER
-from ..scenario.files import COUPLINGS, Scenario, Series, Value
+from .run_result import RunResult, flat_parameters
 from .system import System
-from ..scenario.units import convert
 
-if TYPE_CHECKING:
-    import pandas as pd
-
-STEP_TOLERANCE = 1e-9
 FMI_WARNING = 1          # fmi2Status: 0 ok, 1 warning, 2 discard, 3 error, 4 fatal
-
-
-@dataclass
-class RunOptions:
-    """Command-line choices applied on top of a scenario."""
-    stop_time: float | None = None
-    steps: dict[str, float] = field(default_factory=dict)
-    parameters: dict[str, Value] = field(default_factory=dict)
-    coupling: str | None = None
-    output_interval: float | None = None
-    zero_start: bool = False     # Jacobi: inputs read 0 until their source's first step ends (fmpy.ssp's start)
-    save_state: tuple[float, Path] | None = None   # (t [s], file): write the run's state at t (saved_state.py)
-    resume: Path | None = None   # a saved state to continue from
-    spool: Path | None = None    # a folder for the result rows while the run runs (result_rows); None: memory
-
-
-@dataclass
-class RunResult:
-    """What a run produced: the results (up to the last good step) as `columns`, name ->
-    array, time first, and as the pandas table `frame` (built when first asked: the CLI's
-    run path never imports pandas, 0.5 s), its status ('ok', 'failed' or 'interrupted'),
-    the error if any, and timings. With RunOptions.spool the columns are memory maps of
-    files there, gone after `discard()`."""
-    columns: dict[str, np.ndarray]
-    units: dict[str, str]
-    status: str
-    error: str | None
-    steps: dict[str, float]
-    base_step: float
-    coupling: str
-    stop_time: float
-    load_time_s: float
-    simulation_time_s: float
-    do_steps: int
-    parameters: dict[str, float]
-    instance_time_s: dict[str, float] = field(default_factory=dict)   # set + doStep + get per FMU
-    rows: ResultRows | None = None        # where the columns live (the master's runs)
-
-    def discard(self) -> None:
-        """Free the columns' spool files (RunOptions.spool), if any, and their memory maps."""
-        if self.rows is not None:
-            self.rows.discard()
-            self.columns = {}
-
-    @functools.cached_property
-    def frame(self) -> pd.DataFrame:
-        """The results as a pandas DataFrame (same columns)."""
-        import pandas as pd
-        return pd.DataFrame(self.columns)
-
-
-def result_columns(times: np.ndarray, data: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
-    """RunResult.columns: "time" [s] first, then column i of the rows `data` as `names[i]`."""
-    return {"time": times, **{name: data[:, i] for i, name in enumerate(names)}}
-
-
-def flat_parameters(values: dict[str, dict[str, float]]) -> dict[str, float]:
-    """instance -> {variable: value} as {"instance.variable": value} (RunResult.parameters)."""
-    return {f"{inst}.{name}": v for inst, vs in values.items() for name, v in vs.items()}
 
 
 @dataclass
@@ -123,6 +59,7 @@ class _Instance:
     step: float
     ratio: int
     slave: FMU2Slave | None = None
+    folder: Path | None = None                         # where its archive is unpacked (fmu_cache)
     messages: list[str] = field(default_factory=list)
     out_names: list[str] = field(default_factory=list)
     out_slice: slice = field(default_factory=lambda: slice(0, 0))
@@ -132,71 +69,6 @@ class _Instance:
     schedule: Schedule | None = None                   # their values at each step
     initialized: bool = False
     busy: float = 0.0                                          # wall time in set + doStep + get [s]
-
-
-def resolve_steps(system: System, scenario: Scenario, options: RunOptions) -> tuple[dict[str, float], float]:
-    """Per-instance steps (defaults, then scenario, then command line) and the base step;
-    UserError unless every step is a positive integer multiple of the smallest."""
-    names = [c.name for c in system.components]
-    steps = {c.name: c.step for c in system.components}
-    for source in (scenario.steps, options.steps):
-        for name, value in source.items():
-            if name not in steps:
-                raise UserError(f"step: unknown instance '{name}'{suggest(name, names)}; instances: {', '.join(names)}")
-            seconds = value.value if isinstance(value, Value) else float(value)
-            if not (math.isfinite(seconds) and seconds > 0.0):
-                raise UserError(f"step.{name} must be a positive number of seconds, got {seconds!r}")
-            steps[name] = seconds
-    base = min(steps.values())
-    for name, h in steps.items():
-        ratio = h / base
-        if abs(ratio - round(ratio)) > STEP_TOLERANCE * ratio:
-            raise UserError(f"step sizes must be integer multiples of the smallest ({base:g} s): "
-                            f"{name} has {h:g} s = {ratio:.4g} x {base:g} s")
-    return steps, base
-
-
-@dataclass(frozen=True)
-class Timeline:
-    """The integer tick grid of a run: every time in it is a count of base steps."""
-    stop_time: float
-    steps: dict[str, float]
-    base: float
-    n_ticks: int
-    out_ratio: int         # output interval / base
-
-
-def timeline(system: System, scenario: Scenario, options: RunOptions) -> Timeline:
-    """Stop time, steps and output interval of a run (scenario, then options), checked."""
-    stop_time = options.stop_time if options.stop_time is not None else scenario.stop_time
-    if not (math.isfinite(stop_time) and stop_time > 0.0):
-        raise UserError(f"stop time must be > 0 s, got {stop_time!r}")
-    steps, base = resolve_steps(system, scenario, options)
-    if stop_time / base > MAX_TICKS:
-        raise UserError(f"the run would take {stop_time / base:.3g} steps of {base:g} s, more than the {MAX_TICKS:.0e} "
-                        "a run may take: shorten the stop time or lengthen the smallest --step")
-    grid = Timeline(stop_time, steps, base, _ticks(stop_time, base, "stop time"),
-                    _ticks(options.output_interval or scenario.output_interval, base, "output interval"))
-    rows = grid.n_ticks // grid.out_ratio + 2
-    bound, where = ((MAX_ROWS, "holds in memory (about 1.4 GB)") if options.spool is None
-                    else (MAX_SPOOLED_ROWS, "writes (about 14 GB on disk)"))
-    if rows > bound:
-        raise UserError(f"the run would keep {rows:.3g} rows of results, more than the {bound:.3g} a run {where}: "
-                        "shorten the stop time or set a longer '# output_interval' in the scenario")
-    return grid
-
-
-MAX_TICKS = 1e9              # base steps a run may take (11 days at 1 ms; 'forever' otherwise)
-MAX_ROWS = 2.5e6             # results rows a run keeps in memory (70 outputs: 1.4 GB; 3600 s at 0.05 s: 72 000)
-MAX_SPOOLED_ROWS = 2.5e7     # rows a run spools to disk (RunOptions.spool; 1e6 s at 0.05 s: 2e7)
-
-
-def _ticks(duration: float, base: float, what: str) -> int:
-    """duration / base as an integer, or UserError."""
-    n = duration / base
-    if abs(n - round(n)) > STEP_TOLERANCE * max(1.0, n) or round(n) < 1:
-        raise UserError(f"{what} ({duration:g} s) must be a positive integer multiple of the base step {base:g} s")
-    return int(round(n))
 
 
 def _logger(messages: list[str]):
@@ -254,14 +126,21 @@ def _check_fits(system: System, name: str, md, what: str) -> None:
         raise UserError(f"{what} does not fit instance {name}: {'; '.join(problems)}")
 
 
+def _binary(md) -> str:
+    """The archive path of this platform's FMU binary (as fmpy loads it)."""
+    import platform
+    folder = {"Linux": "linux64", "Windows": "win64", "Darwin": "darwin64"}.get(platform.system(), "linux64")
+    suffix = {"linux64": ".so", "win64": ".dll", "darwin64": ".dylib"}[folder]
+    return f"binaries/{folder}/{md.coSimulation.modelIdentifier}{suffix}"
+
+
 def _missing_files(path: Path, md) -> str | None:
     """What a co-simulation FMU from pythonfmu needs and `path` lacks: this platform's binary
     (and, behind the FMI guard, pythonfmu's library), and for a Python FMU the module it
     loads (resources/slavemodule.txt and the script)."""
-    import platform
     import zipfile
-    folder = {"Linux": "linux64", "Windows": "win64", "Darwin": "darwin64"}.get(platform.system(), "linux64")
-    binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{'.dll' if folder == 'win64' else '.so' if folder == 'linux64' else '.dylib'}"
+    binary = _binary(md)
+    folder = binary.split("/")[1]
     with zipfile.ZipFile(path) as archive:
         names = set(archive.namelist())
         if binary not in names:
@@ -279,101 +158,6 @@ def _missing_files(path: Path, md) -> str | None:
     return None
 
 
-def _variable(instances: dict[str, _Instance], target: str, what: str):
-    """(instance, variable) of 'instance.variable', or UserError with a suggestion."""
-    inst_name, _, var_name = target.partition(".")
-    if inst_name not in instances:
-        raise UserError(f"{what}: unknown instance '{inst_name}'{suggest(inst_name, instances)}; "
-                        f"instances: {', '.join(instances)}")
-    inst = instances[inst_name]
-    if var_name not in inst.variables:
-        settable = [n for n, v in inst.variables.items() if v.causality in ("parameter", "input")]
-        raise UserError(f"{what}: {inst_name} has no variable '{var_name}'{suggest(var_name, settable)}")
-    return inst, inst.variables[var_name]
-
-
-def resolve_parameters(instances: dict[str, _Instance], parameters: dict[str, Value],
-                       driven: dict[str, str]) -> tuple[dict[str, dict[str, float]], dict[str, dict[str, str]]]:
-    """(instance -> {variable: SI value}, instance -> {variable: where it was set}) for
-    parameters and input start values, checked against their ranges (checks.py)."""
-    resolved: dict[str, dict[str, float]] = {name: {} for name in instances}
-    origins: dict[str, dict[str, str]] = {name: {} for name in instances}
-    for target, value in parameters.items():
-        inst_name, _, var_name = target.partition(".")
-        if inst_name == "*":
-            hits = [i for i in instances.values() if var_name in i.variables]
-            if not hits:
-                raise UserError(f"{value.origin}: no instance has a variable '{var_name}'")
-            targets = [f"{i.name}.{var_name}" for i in hits]
-        else:
-            targets = [target]
-        for full in targets:
-            inst, var = _variable(instances, full, value.origin)
-            if var.causality not in ("parameter", "input"):
-                raise UserError(f"{value.origin}: {full} is an {var.causality}, it cannot be set")
-            if full in driven:
-                raise UserError(f"{value.origin}: {full} is driven by {driven[full]}, it cannot be set")
-            if (var.type == "String") != isinstance(value.value, str):
-                raise UserError(f"{value.origin}: {full} is a {var.type}, got {value.value!r}")
-            if var.type == "String":
-                resolved[inst.name][var.name] = value.value
-                origins[inst.name][var.name] = value.origin
-                continue
-            number = convert(f"{value.origin}: {full}", value.value, value.unit, var.unit)
-            if var.type == "Integer":
-                if number != int(number):
-                    raise UserError(f"{value.origin}: {full} is an integer, got {number:g}")
-            check_range(var, number, f"{value.origin}: {full}")
-            resolved[inst.name][var.name] = number
-            origins[inst.name][var.name] = value.origin
-    return resolved, origins
-
-
-def driven_series(scenario: Scenario, options: RunOptions) -> list[Series]:
-    """The scenario's input columns, less those the options set to a value (--set on an
-    input a column drives replaces the column: the value holds from t = 0)."""
-    def overridden(target: str) -> bool:
-        return target in options.parameters or f"*.{target.split('.', 1)[1]}" in options.parameters
-    return [s for s in scenario.series if not overridden(s.target)]
-
-
-class Schedule:
-    """Scenario columns at an FMU's step starts [SI], one column per (series, variable):
-    row j is step j of `count`. Made BLOCK rows at a time when asked for (a whole run's
-    table would grow with its stop time: 400 MB a column at 1e6 s and 0.02 s); the values
-    are checked against the variables' ranges when the schedule is made."""
-    BLOCK = 65536
-
-    def __init__(self, columns: list[tuple[Series, object]], step: float, count: int) -> None:
-        self.columns = []
-        for series, var in columns:
-            values = np.array([convert(series.origin + f": {series.target}", v, series.unit, var.unit)
-                               for v in series.values])
-            for value, line in zip(values, series.lines):
-                check_range(var, float(value), f"{line}: column {series.target}")
-            self.columns.append((series, values, float(var.start) if var.start is not None else 0.0))
-        self.step, self.count = step, count
-        self.first, self.table = 0, np.empty((0, len(columns)))
-
-    def __getitem__(self, j: int) -> np.ndarray:
-        if not 0 <= j - self.first < len(self.table):
-            self.first = j - j % self.BLOCK
-            self.table = self.rows(self.first, min(self.first + self.BLOCK, self.count))
-        return self.table[j - self.first]
-
-    def rows(self, start: int, stop: int) -> np.ndarray:
-        """Rows start ... stop - 1 as a [step, column] array."""
-        times = np.arange(start, stop) * self.step
-        out = np.empty((len(times), len(self.columns)))
-        for c, (series, values, before) in enumerate(self.columns):
-            if series.linear:
-                held = np.interp(times, series.times, values)
-            else:
-                held = values[np.clip(np.searchsorted(series.times, times, side="right") - 1, 0, None)]
-            out[:, c] = np.where(times < series.times[0] - STEP_TOLERANCE, before, held)
-        return out
-
-
 class _StepPlan:
     """What the stepping loop needs of one FMU, bound once: its cffi calls (fmi_calls.py)
     with the outputs written straight into the signal vector, the sources of its
@@ -384,7 +168,8 @@ class _StepPlan:
     def __init__(self, inst: _Instance, in_vrs: list[int], signal: np.ndarray, base: float) -> None:
         self.inst, self.ratio, self.h = inst, inst.ratio, inst.ratio * base
         out_vrs = [inst.variables[n].valueReference for n in inst.out_names]
-        self.calls = FmiCalls(inst.slave.dll._name, inst.slave.component, in_vrs, signal[inst.out_slice], out_vrs)
+        library = str(inst.folder / _binary(inst.md))     # the one fmpy loaded (not fmpy's private dll._name)
+        self.calls = FmiCalls(library, inst.slave.component, in_vrs, signal[inst.out_slice], out_vrs)
         self.sources = np.array(inst.in_sources, dtype=np.intp)
         self.n_conn = len(inst.in_sources)
         self.n_in = len(in_vrs)
@@ -431,14 +216,14 @@ class CoSimulation:
                 self.units[f"{inst.name}.{n}"] = inst.variables[n].unit or "1"
         self.index = index = {name: i for i, name in enumerate(self.columns)}
         for conn in system.connections:
-            inst, var = _variable(instances, conn.target, "system connection")
+            inst, var = variable_of(instances, conn.target, "system connection")
             if conn.source not in index:
                 raise UserError(f"system connection: {conn.source} is not an output")
             inst.in_vrs.append(var.valueReference)
             inst.in_sources.append(index[conn.source])
         self.scheduled_vrs: dict[str, list[int]] = {name: [] for name in instances}
         for series in driven_series(scenario, options):
-            inst, var = _variable(instances, series.target, series.origin)
+            inst, var = variable_of(instances, series.target, series.origin)
             if var.causality != "input":
                 raise UserError(f"{series.origin}: column {series.target} is an {var.causality}; "
                                 "only inputs can vary in time (set parameters in a '# name = value' line)")
@@ -465,7 +250,8 @@ class CoSimulation:
         """Instantiate every FMU, set its parameters and first scheduled inputs, initialise
         it and read its initial outputs into the signal vector."""
         for inst in self.instance_list:
-            inst.slave = FMU2Slave(guid=inst.md.guid, unzipDirectory=str(unpacked(self.paths[inst.name])),
+            inst.folder = Path(unpacked(self.paths[inst.name]))
+            inst.slave = FMU2Slave(guid=inst.md.guid, unzipDirectory=str(inst.folder),
                                    modelIdentifier=inst.md.coSimulation.modelIdentifier, instanceName=inst.name)
             callbacks = fmi2CallbackFunctions()
             callbacks.logger = _logger(inst.messages)
@@ -653,14 +439,6 @@ class _InterruptFlag:
         for signum, handler in self.previous.items():
             signal.signal(signum, handler)
         self.previous = {}
-
-
-def _call(inst: _Instance, what: str, t: float, fn) -> None:
-    """Call an fmpy function, turning its exception into a RunError with the FMU's messages."""
-    try:
-        fn()
-    except Exception as error:
-        raise RunError(f"{inst.name}: {what} failed at t = {t:g} s: {_one_line(inst.messages) or error}") from None
 
 
 def _initialise(inst: _Instance, origins: dict[str, str]) -> None:

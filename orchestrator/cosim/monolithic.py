@@ -32,11 +32,11 @@ from robofish.current import gauss_markov_step
 from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water, flatten, unflatten
 from robofish.propulsor import propulsor, turning_force
 
-from ..hosts.fmu_builder import parameter_ranges
 from ..errors import RunError, UserError
-from .master import (RunOptions, RunResult, Schedule, driven_series, flat_parameters, resolve_parameters,
-                     result_columns, timeline)
+from ..hosts.fmu_builder import parameter_ranges
 from ..scenario.files import Scenario
+from .plan import RunOptions, Schedule, driven_series, resolve_parameters, timeline
+from .run_result import RunResult, flat_parameters, result_columns
 from .system import System
 
 RTOL, ATOL = 1e-9, 1e-10

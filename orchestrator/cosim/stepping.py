@@ -30,7 +30,8 @@ from fmpy.fmi1 import FMICallException
 from ..hosts.fmu_builder import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
 from .checks import check_range
 from ..errors import RunError, UserError
-from .master import STEP_TOLERANCE, CoSimulation, RunOptions
+from .master import CoSimulation
+from .plan import RunOptions, STEP_TOLERANCE
 from ..scenario.files import Scenario, Value, find_scenario, load_scenario
 from .system import System, fish_system
 

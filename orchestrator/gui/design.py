@@ -17,7 +17,7 @@ from robofish.parameters import Fish, flatten, unflatten
 
 from ..figures import fishdraw
 from ..errors import UserError
-from ..cosim.master import RunOptions, timeline
+from ..cosim.plan import RunOptions, timeline
 from ..cosim.monolithic import resolve_without_fmus
 from ..scenario.files import Value, load_scenario
 from ..cosim.system import fish_system

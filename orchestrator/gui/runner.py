@@ -20,7 +20,7 @@ from robofish.kinematics import rotation_matrix
 from ..figures import fishdraw
 from ..figures.animate import frames_of
 from ..errors import RunError, UserError
-from ..cosim.master import RunOptions
+from ..cosim.plan import RunOptions
 from ..results.folder import atomic_write, read_results
 from ..run import execute
 from ..scenario.files import Value, load_scenario

@@ -22,7 +22,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..cosim.master import RunOptions, resolve_steps, simulate
+from ..cosim.master import simulate
+
+from ..cosim.plan import RunOptions, resolve_steps
 from ..results.metrics import BIAS, forward
 from ..cosim.monolithic import simulate_monolithic
 from ..scenario.files import Scenario

@@ -37,7 +37,7 @@ from gymnasium import spaces
 
 from ..errors import RunError
 from ..figures.fishdraw import hull_outline, tail_chain, to_ned
-from ..cosim.master import RunOptions
+from ..cosim.plan import RunOptions
 from ..cosim.stepping import Simulation
 from robofish.parameters import Fish
 

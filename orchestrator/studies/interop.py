@@ -18,7 +18,8 @@ from pathlib import Path
 import pandas as pd
 
 from ..hosts import programs as hosts
-from ..cosim.master import RunOptions, simulate
+from ..cosim.master import simulate
+from ..cosim.plan import RunOptions
 from ..scenario.files import Scenario, Value
 from ..hosts.ssp import write_ssp
 from ..cosim.system import System

@@ -155,7 +155,8 @@ def run_point(index: int, key: str, scenario_name: str, scenario_text: str, opti
               axes: dict[str, tuple[str, str | None]], fmus: dict[str, bytes], keep: str | None) -> dict:
     """One sweep point in this worker process; always returns its row."""
     from ..cosim.fmu_cache import stored_archives
-    from ..cosim.master import RunOptions, simulate
+    from ..cosim.master import simulate
+    from ..cosim.plan import RunOptions
     from ..results.metrics import compute
     from ..cosim.system import fish_system
 
