@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from robofish.body import body_model
 from robofish.controller import Controller, ControllerSettings, initial_outputs, parse_waypoints
-from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, MODE_DESCRIPTION, WAYPOINTS_DESCRIPTION
+from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, INTEGER_PARAMETERS, STRING_PARAMETERS
 from robofish.parameters import Fish, Water
 from robofish_fmi import FishFmu
 
@@ -20,8 +20,10 @@ class FishController(FishFmu):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.integer_parameter("mode", 0, MODE_DESCRIPTION)
-        self.string_parameter("waypoints", "", WAYPOINTS_DESCRIPTION)
+        for name, start, description in INTEGER_PARAMETERS["FishController"]:     # mode
+            self.integer_parameter(name, start, description)
+        for name, start, description in STRING_PARAMETERS["FishController"]:      # waypoints
+            self.string_parameter(name, start, description)
         self.declare(CONTROLLER_INPUTS, CONTROLLER_OUTPUTS)
 
     def setup(self):

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from robofish.current import gauss_markov_step
-from robofish.interface import CURRENT_OUTPUTS, SEED_DESCRIPTION, current_outputs
+from robofish.interface import CURRENT_OUTPUTS, INTEGER_PARAMETERS, current_outputs
 from robofish.parameters import Current
 from robofish_fmi import FishFmu
 
@@ -19,7 +19,8 @@ class FishCurrent(FishFmu):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.declare([], CURRENT_OUTPUTS)
-        self.integer_parameter("gm_seed", 0, SEED_DESCRIPTION)
+        for name, start, description in INTEGER_PARAMETERS["FishCurrent"]:        # gm_seed
+            self.integer_parameter(name, start, description)
 
     def setup(self):
         self.settings = self.record(Current)

@@ -91,3 +91,28 @@ def test_coupling_error_shrinks_at_its_order_as_the_steps_shrink(fmu_dir, coupli
     coarse, fine = table.iloc[0], table.iloc[1]
     assert fine["position_max_m"] < coarse["position_max_m"]
     assert abs(fine["order_position"] - order) < 0.35
+
+
+def test_the_monolithic_reference_is_wired_from_the_systems_connections():
+    """Every connection of system.py is realised by the reference: body and propulsion
+    inside the ODE, the others sampled by name; a wiring it cannot hold is refused."""
+    import dataclasses
+
+    from orchestrator.cosim.monolithic import wiring
+    from orchestrator.cosim.system import Connection
+    from orchestrator.errors import UserError
+    system = fish_system()
+    links = wiring(system)
+    sampled = sum(len(v) for v in links.sampled.values())
+    assert len(links.exact) + sampled == len(system.connections)
+    assert {(c.source.split(".")[0], c.target.split(".")[0]) for c in links.exact} == {("body", "propulsion"),
+                                                                                        ("propulsion", "body")}
+    assert {v for v, _, _ in links.sampled["controller"]} == {"x", "y", "z", "phi", "theta", "psi",
+                                                             "u", "v", "w", "p", "q", "r"}
+    cut = dataclasses.replace(system, connections=tuple(c for c in system.connections if c.target != "body.ctrl_N"))
+    with pytest.raises(UserError, match="holds .* of body"):
+        wiring(cut)
+    extra = dataclasses.replace(system, connections=system.connections + (Connection("current.current_speed_now",
+                                                                                     "propulsion.bias"),))
+    with pytest.raises(UserError, match="of propulsion"):
+        wiring(extra)

@@ -57,6 +57,9 @@ MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold
 WAYPOINTS_DESCRIPTION = ("the path of mode 5: waypoints separated by ';', each 'north,east,depth,speed', depth "
                          "and speed optional (depth is not followed: no depth actuator) [m, m, m, m/s]")
 SEED_DESCRIPTION = "seed of the Gauss-Markov noise [1]"
+INTEGER_PARAMETERS = {"FishController": [("mode", 0, MODE_DESCRIPTION)],      # (name, start, description)
+                      "FishCurrent": [("gm_seed", 0, SEED_DESCRIPTION)]}
+STRING_PARAMETERS = {"FishController": [("waypoints", "", WAYPOINTS_DESCRIPTION)]}
 
 # Inputs: (name, start, description)
 # The bent tail's added mass beyond the straight tail's (propulsor.tail_water_into): the

@@ -7,7 +7,9 @@ instants. The controller is the same sampled law as in the co-simulation
 (robofish.controller.Controller at the controller's step, commands held between
 samples), and the current the same process at the current's step (the value of a
 step held over it). Physics, controller logic and output columns are those of the
-FMUs (robofish and robofish.interface): nothing is written twice.
+FMUs (robofish and robofish.interface), and the wiring is system.py's (`wiring`): the
+connections between body and propulsion are solved inside the ODE, every other one
+passes the source's sampled output to its target by name: nothing is written twice.
 
 Differences from a co-simulation are therefore coupling errors only, with one
 exception by design: under Gauss-Seidel a slow current FMU computes ahead (its value
@@ -35,20 +37,17 @@ from robofish.propulsor import propulsor, turning_force
 from ..errors import RunError, UserError
 from ..hosts.fmu_builder import parameter_ranges
 from ..scenario.files import Scenario
+from ..scenario.units import unit_of_description
 from .plan import RunOptions, Schedule, driven_series, resolve_parameters, timeline
 from .run_result import RunResult, flat_parameters, result_columns
-from .system import System
+from .system import SNAME_TAU, Connection, System
 
 RTOL, ATOL = 1e-9, 1e-10
-UNIT = re.compile(r"\[([^\[\]]+)\]\s*$")
 
 INPUTS = {"FishBody": interface.BODY_INPUTS, "FishPropulsion": interface.PROPULSION_INPUTS,
           "FishController": interface.CONTROLLER_INPUTS, "FishCurrent": []}
 OUTPUTS = {"FishBody": interface.BODY_OUTPUTS, "FishPropulsion": interface.PROPULSION_OUTPUTS,
            "FishController": interface.CONTROLLER_OUTPUTS, "FishCurrent": interface.CURRENT_OUTPUTS}
-INTEGERS = {"FishController": [("mode", 0, interface.MODE_DESCRIPTION)],
-            "FishCurrent": [("gm_seed", 0, interface.SEED_DESCRIPTION)]}
-STRINGS = {"FishController": [("waypoints", "", interface.WAYPOINTS_DESCRIPTION)]}
 
 
 @dataclass(frozen=True)
@@ -64,22 +63,17 @@ class Variable:
     max: float | None = None
 
 
-def _unit(description: str) -> str | None:
-    match = UNIT.search(description)
-    return match.group(1).strip() if match else None
-
-
 def interface_variables(kind: str) -> dict[str, Variable]:
     """The variables of component `kind`, from robofish.interface, with the ranges its
     FMU's model description has (as its FMU declares them)."""
     rows = []
     for cls in interface.RECORDS[kind]:
         rows += [Variable(n, "parameter", "Real", m["unit"], v) for n, v, m in flatten(cls())]
-    rows += [Variable(n, "parameter", "Real", _unit(d), s) for n, s, d in interface.EXTRA_PARAMETERS[kind]]
-    rows += [Variable(n, "parameter", "Integer", "1", s) for n, s, d in INTEGERS.get(kind, [])]
-    rows += [Variable(n, "parameter", "String", None, s) for n, s, d in STRINGS.get(kind, [])]
-    rows += [Variable(n, "input", "Real", _unit(d), s) for n, s, d in INPUTS[kind]]
-    rows += [Variable(n, "output", "Real", _unit(d), None) for n, d in OUTPUTS[kind]]
+    rows += [Variable(n, "parameter", "Real", unit_of_description(d), s) for n, s, d in interface.EXTRA_PARAMETERS[kind]]
+    rows += [Variable(n, "parameter", "Integer", "1", s) for n, s, d in interface.INTEGER_PARAMETERS.get(kind, [])]
+    rows += [Variable(n, "parameter", "String", None, s) for n, s, d in interface.STRING_PARAMETERS.get(kind, [])]
+    rows += [Variable(n, "input", "Real", unit_of_description(d), s) for n, s, d in INPUTS[kind]]
+    rows += [Variable(n, "output", "Real", unit_of_description(d), None) for n, d in OUTPUTS[kind]]
     ranges = parameter_ranges(kind)
     return {v.name: replace(v, min=ranges.get(v.name, (None, None))[0], max=ranges.get(v.name, (None, None))[1])
             for v in rows}
@@ -121,80 +115,144 @@ def check_records(kinds: dict[str, str], values: dict[str, dict[str, float]],
                 fail(name, f"{name} must be > 0 s, got {given[name]:g}")
 
 
-def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None) -> RunResult:
-    """Run `scenario` as one ODE; same result columns and RunResult as `master.simulate`."""
-    options = options or RunOptions()
-    if scenario.fmus:
-        raise UserError(f"{next(iter(scenario.fmus.values()))[1]}: the monolithic reference runs the project's own "
-                        "models; a scenario that swaps an FMU in runs as a co-simulation only")
-    grid = timeline(system, scenario, options)
-    stop_time, steps, base, n_ticks, out_ratio = grid.stop_time, grid.steps, grid.base, grid.n_ticks, grid.out_ratio
-    by_kind = {kind: name for name, kind in system.kinds().items()}
-    instances, values = resolve_without_fmus(system, {**scenario.parameters, **options.parameters})
+EXACT = {("FishBody", "FishPropulsion"), ("FishPropulsion", "FishBody")}   # solved inside the ODE
+HELD = {"FishBody": {f"current_{c}" for c in ("north", "east", "down")} | {f"ctrl_{n}" for n in SNAME_TAU},
+        "FishPropulsion": {"frequency", "undulation_angle", "bias"}}    # sampled inputs the ODE holds (Reference)
 
+
+@dataclass(frozen=True)
+class Wiring:
+    """system.py's connections as this model realises them: those between body and
+    propulsion (relative velocity one way; the tail's force and added mass the other)
+    inside the ODE, exactly, with no sample and hold; every other one sampled: the target
+    holds the source's output from the source's last sample (the current's, the
+    controller's), as in the co-simulation. `sampled` maps a target instance to its
+    (input, source instance, index of the source's output) triples."""
+    exact: tuple[Connection, ...]
+    sampled: dict[str, list[tuple[str, str, int]]]
+
+
+def wiring(system: System) -> Wiring:
+    """The Wiring of `system`'s connections (OUTPUTS gives each source's output order)."""
+    kinds = system.kinds()
+    exact, sampled = [], {name: [] for name in kinds}
+    for conn in system.connections:
+        (source, output), (target, variable) = conn.source.split(".", 1), conn.target.split(".", 1)
+        if (kinds[source], kinds[target]) in EXACT:
+            exact.append(conn)
+            continue
+        names = [n for n, _ in OUTPUTS[kinds[source]]]
+        sampled[target].append((variable, source, names.index(output)))
+    for target, kind in kinds.items():
+        wired = sorted(variable for variable, _, _ in sampled[target])      # each once, and all of them
+        if kind in HELD and wired != sorted(HELD[kind]):
+            raise UserError(f"the monolithic reference holds {', '.join(sorted(HELD[kind]))} of {target}, the system "
+                            f"connects {', '.join(sorted(wired)) or 'none'}: it cannot run this wiring")
+    return Wiring(tuple(exact), sampled)
+
+
+@dataclass
+class _Models:
+    """The physics of each component, built from the resolved parameters."""
+    body: object
+    prop: object
+    law: Controller
+    current: Current
+    init: InitialState
+    controller: dict[str, float]          # the controller's parameters and input start values
+    current_values: dict[str, float]
+
+
+def _models(instances, values: dict[str, dict[str, float]], by_kind: dict[str, str]) -> _Models:
+    """The models of the FMUs' records, from the parameters `values` over the defaults."""
     def params(kind: str) -> dict[str, float]:
         inst = instances[by_kind[kind]]
         out = {n: v.start for n, v in inst.variables.items() if v.causality in ("parameter", "input")}
         return {**out, **values[inst.name]}
-
+    p_body, p_prop, p_ctrl, p_cur = (params(k) for k in ("FishBody", "FishPropulsion", "FishController",
+                                                          "FishCurrent"))
     try:
-        p_body, p_prop, p_ctrl, p_cur = (params(k) for k in ("FishBody", "FishPropulsion", "FishController",
-                                                              "FishCurrent"))
-        body = body_model(unflatten(Fish, p_body), unflatten(Water, p_body))
-        prop = propulsor(unflatten(Fish, p_prop), unflatten(Water, p_prop), unflatten(Servo, p_prop),
-                         unflatten(Gait, p_prop), unflatten(Thrust, p_prop))
-        law = Controller(int(p_ctrl["mode"]), unflatten(ControllerSettings, p_ctrl),
-                         body_model(unflatten(Fish, p_ctrl), unflatten(Water, p_ctrl)),
-                         parse_waypoints(p_ctrl["waypoints"]))
-        current = unflatten(Current, p_cur)
-        init = unflatten(InitialState, p_body)
+        return _Models(
+            body_model(unflatten(Fish, p_body), unflatten(Water, p_body)),
+            propulsor(unflatten(Fish, p_prop), unflatten(Water, p_prop), unflatten(Servo, p_prop),
+                      unflatten(Gait, p_prop), unflatten(Thrust, p_prop)),
+            Controller(int(p_ctrl["mode"]), unflatten(ControllerSettings, p_ctrl),
+                       body_model(unflatten(Fish, p_ctrl), unflatten(Water, p_ctrl)),
+                       parse_waypoints(p_ctrl["waypoints"])),
+            unflatten(Current, p_cur), unflatten(InitialState, p_body), p_ctrl, p_cur)
     except ValueError as error:
         raise RunError(f"monolithic: {error}") from None
 
-    ctrl_name, cur_name = by_kind["FishController"], by_kind["FishCurrent"]
-    r_ctrl, r_cur = (int(round(steps[n] / base)) for n in (ctrl_name, cur_name))
-    ctrl_vars = instances[ctrl_name].variables
-    n_samples = math.ceil(n_ticks / r_ctrl)
+
+def _controller_schedules(scenario: Scenario, options: RunOptions, ctrl_name: str, variables: dict, step: float,
+                          count: int) -> dict[str, Schedule]:
+    """The scenario's columns, each on an input of the controller (the only ones this
+    model takes), as schedules at the controller's samples."""
     schedules = {}
     for series in driven_series(scenario, options):
         inst_name, _, var_name = series.target.partition(".")
         if inst_name != ctrl_name:
             raise UserError(f"{series.origin}: the monolithic model takes time series on {ctrl_name} inputs only, "
                             f"not {series.target}")
-        var = ctrl_vars.get(var_name)
+        var = variables.get(var_name)
         if var is None or var.causality != "input":
             raise UserError(f"{series.origin}: {series.target} is not an input of {ctrl_name}")
-        schedules[var_name] = Schedule([(series, var)], steps[ctrl_name], n_samples)
+        schedules[var_name] = Schedule([(series, var)], step, count)
+    return schedules
 
-    def command(name: str, j: int) -> float:
-        return float(schedules[name][j][0]) if name in schedules else float(p_ctrl[name])
 
-    rng = np.random.default_rng(int(p_cur["gm_seed"]))
-    deviation, speed_now = 0.0, current.current_speed
-    state = np.concatenate((initial_state(np.array(
-        [init.x_0, init.y_0, init.z_0, init.phi_0, init.theta_0, init.psi_0]),
-        np.array([init.u_0, init.v_0, init.w_0, init.p_0, init.q_0, init.r_0])), prop.initial_state()))
-    columns = [f"{c.name}.{n}" for c in system.components for n, _ in OUTPUTS[c.fmu]]
-    units = {"time": "s", **{f"{c.name}.{n}": _unit(d) or "1" for c in system.components
-                             for n, d in OUTPUTS[c.fmu]}}
-    cur_out = interface.current_outputs(current, speed_now)
-    ctrl_out = initial_outputs(p_ctrl["frequency"], p_ctrl["undulation_angle"], init.psi_0, law.waypoints)
-    commands = (p_ctrl["frequency"], p_ctrl["undulation_angle"], p_ctrl["bias"], np.zeros(6))
-
-    def row(y: np.ndarray) -> list[float]:
-        vc = np.array(cur_out[:3])
-        nu_r = relative_velocity(y[:13], vc)
-        outputs = {cur_name: cur_out, ctrl_name: ctrl_out,
-                   by_kind["FishPropulsion"]: interface.propulsion_outputs(prop, y[13:], nu_r, commands[0]),
-                   by_kind["FishBody"]: interface.body_outputs(y[:13], vc)}
-        return [v for c in system.components for v in outputs[c.name]]
+class Reference:
+    """The fish as one ODE (module docstring): the body's 13 states and the propulsion's
+    1 + 2N in `state`, each component's latest outputs in `outputs` (by instance), the
+    sampled inputs each holds in `held`."""
 
     planar = [0, 1, 5]               # the tail's water momentum has X, Y and N components
 
-    def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        vc = np.array(cur_out[:3])
+    def __init__(self, system: System, models: _Models, links: Wiring) -> None:
+        self.system, self.models, self.links = system, models, links
+        self.by_kind = {kind: name for name, kind in system.kinds().items()}
+        init, current = models.init, models.current
+        self.state = np.concatenate((initial_state(np.array(
+            [init.x_0, init.y_0, init.z_0, init.phi_0, init.theta_0, init.psi_0]),
+            np.array([init.u_0, init.v_0, init.w_0, init.p_0, init.q_0, init.r_0])), models.prop.initial_state()))
+        self.deviation, self.rng = 0.0, np.random.default_rng(int(models.current_values["gm_seed"]))
+        ctrl = models.controller
+        self.outputs = {self.by_kind["FishCurrent"]: interface.current_outputs(current, current.current_speed),
+                        self.by_kind["FishController"]: initial_outputs(ctrl["frequency"], ctrl["undulation_angle"],
+                                                                        init.psi_0, models.law.waypoints)}
+        self.held: dict[str, dict[str, float]] = {name: {} for name in system.kinds()}
+        for name in self.outputs:
+            self._take(name)
+        self._hold()
+
+    def _take(self, source: str) -> None:
+        """The inputs that `source`'s outputs drive take their new values."""
+        for target, links in self.links.sampled.items():
+            for variable, origin, index in links:
+                if origin == source:
+                    self.held[target][variable] = self.outputs[source][index]
+
+    def _hold(self) -> None:
+        """The ODE's held inputs from `held`: the current [m/s], the gait commands, the
+        controller's force."""
+        body, prop = self.held[self.by_kind["FishBody"]], self.held[self.by_kind["FishPropulsion"]]
+        self.vc = np.array([body[f"current_{c}"] for c in ("north", "east", "down")])
+        self.commands = (prop["frequency"], prop["undulation_angle"], prop["bias"],
+                         np.array([body[f"ctrl_{n}"] for n in SNAME_TAU]))
+
+    def row(self, y: np.ndarray) -> list[float]:
+        """Every component's outputs for state y, in system order."""
+        nu_r = relative_velocity(y[:13], self.vc)
+        self.outputs[self.by_kind["FishPropulsion"]] = interface.propulsion_outputs(self.models.prop, y[13:], nu_r,
+                                                                                   self.commands[0])
+        self.outputs[self.by_kind["FishBody"]] = interface.body_outputs(y[:13], self.vc)
+        return [v for c in self.system.components for v in self.outputs[c.name]]
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """dy/dt: the body and the tail coupled exactly, the sampled inputs held."""
+        prop, vc = self.models.prop, self.vc
         xb, zp = y[:13], y[13:]
-        frequency, angle, bias, tau_ctrl = commands
+        frequency, angle, bias, tau_ctrl = self.commands
         nu_r = relative_velocity(xb, vc)
         tail_rate = prop.derivative(zp, frequency, angle, bias)
         # the tail's water momentum Q = G nu + q (propulsor.py): -(dQ/dz z_dot) and the turning
@@ -203,40 +261,79 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
         eps = 1e-6
         shape_rate = (prop.momentum(zp + eps * tail_rate, nu_r) - prop.momentum(zp - eps * tail_rate, nu_r)) / (2 * eps)
         tau = prop.tail_state(zp, nu_r).force + tau_ctrl
-        tau[planar] += np.array(turning_force(g, q, nu_r)) - shape_rate
-        body_rate = body.derivative(xb, tau, vc)
-        body_rate[7:] = mass_inverse(body.constants, g).reshape(6, 6) @ (body.m_matrix @ body_rate[7:])
+        tau[self.planar] += np.array(turning_force(g, q, nu_r)) - shape_rate
+        body_rate = self.models.body.derivative(xb, tau, vc)
+        body_rate[7:] = mass_inverse(self.models.body.constants, g).reshape(6, 6) @ (
+            self.models.body.m_matrix @ body_rate[7:])
         return np.concatenate((body_rate, tail_rate))
 
+    def sample_current(self, step: float) -> None:
+        """The current's next sample (its Gauss-Markov speed, if it varies)."""
+        current = self.models.current
+        if current.gm_sigma > 0.0:
+            self.deviation = gauss_markov_step(self.deviation, step, current.gm_time_constant, current.gm_sigma,
+                                               self.rng.standard_normal())
+            name = self.by_kind["FishCurrent"]
+            self.outputs[name] = interface.current_outputs(current, max(0.0, current.current_speed + self.deviation))
+            self._take(name)
+            self._hold()
+
+    def sample_controller(self, t: float, step: float, command) -> None:
+        """The controller's sample at t [s]: its connected inputs from the outputs that
+        drive them (the body's now), the others from `command(name)`."""
+        name = self.by_kind["FishController"]
+        self.row(self.state)
+        sources = {variable: self.outputs[origin][index] for variable, origin, index in self.links.sampled[name]}
+        inputs = [sources[n] if n in sources else command(n) for n, _, _ in interface.CONTROLLER_INPUTS]
+        self.outputs[name] = self.models.law.step(t, step, np.array(inputs)).tolist()
+        self._take(name)
+        self._hold()
+
+    def advance(self, t0: float, t1: float, t_eval: list[float]) -> np.ndarray:
+        """Integrate from t0 to t1 [s] (DOP853); the states at t_eval (t1 last), the state
+        left at t1 (quaternion normalised, tail projected onto its constraints)."""
+        solution = solve_ivp(self.rhs, (t0, t1), self.state, method="DOP853", rtol=RTOL, atol=ATOL, t_eval=t_eval)
+        if not solution.success or not np.isfinite(solution.y).all():
+            raise RunError(f"monolithic: integration failed at t = {t0:g} s: {solution.message}")
+        self.state = np.concatenate((normalize(solution.y[:13, -1]), self.models.prop.project(solution.y[13:, -1])))
+        return solution.y.T
+
+
+def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None) -> RunResult:
+    """Run `scenario` as one ODE; same result columns and RunResult as `master.simulate`."""
+    options = options or RunOptions()
+    if scenario.fmus:
+        raise UserError(f"{next(iter(scenario.fmus.values()))[1]}: the monolithic reference runs the project's own "
+                        "models; a scenario that swaps an FMU in runs as a co-simulation only")
+    grid = timeline(system, scenario, options)
+    steps, base, n_ticks, out_ratio = grid.steps, grid.base, grid.n_ticks, grid.out_ratio
+    instances, values = resolve_without_fmus(system, {**scenario.parameters, **options.parameters})
+    model = Reference(system, _models(instances, values, {k: n for n, k in system.kinds().items()}), wiring(system))
+    ctrl_name, cur_name = model.by_kind["FishController"], model.by_kind["FishCurrent"]
+    r_ctrl, r_cur = (int(round(steps[n] / base)) for n in (ctrl_name, cur_name))
+    schedules = _controller_schedules(scenario, options, ctrl_name, instances[ctrl_name].variables, steps[ctrl_name],
+                                      math.ceil(n_ticks / r_ctrl))
+    columns = [f"{c.name}.{n}" for c in system.components for n, _ in OUTPUTS[c.fmu]]
+    units = {"time": "s", **{f"{c.name}.{n}": unit_of_description(d) or "1" for c in system.components
+                             for n, d in OUTPUTS[c.fmu]}}
     events = sorted({k for k in range(0, n_ticks, r_ctrl)} | {k for k in range(0, n_ticks, r_cur)} | {n_ticks})
-    rows, times = [row(state)], [0]
+    rows, times = [model.row(model.state)], [0]
     start, status, error = time.perf_counter(), "ok", None
     try:
         for k_a, k_b in zip(events[:-1], events[1:]):
-            if k_a % r_cur == 0 and k_a > 0 and current.gm_sigma > 0.0:
-                deviation = gauss_markov_step(deviation, steps[cur_name], current.gm_time_constant,
-                                              current.gm_sigma, rng.standard_normal())
-                speed_now = max(0.0, current.current_speed + deviation)
-                cur_out = interface.current_outputs(current, speed_now)
+            if k_a % r_cur == 0 and k_a > 0:
+                model.sample_current(steps[cur_name])
             if k_a % r_ctrl == 0:
                 j = k_a // r_ctrl
-                eta, nu = interface.body_outputs(state[:13], np.array(cur_out[:3]))[:6], state[7:13]
-                out = law.step(k_a * base, steps[ctrl_name], np.concatenate((
-                    eta, nu, [command(n, j) for n in ("frequency", "undulation_angle", "bias")],
-                    [command(f"{n}_ref", j) for n, _, _ in interface.ETA])))
-                ctrl_out = out.tolist()
-                commands = (float(out[0]), float(out[1]), float(out[2]), out[3:9].copy())
+                model.sample_controller(k_a * base, steps[ctrl_name], lambda name: float(
+                    schedules[name][j][0]) if name in schedules else float(model.models.controller[name]))
             marks = [k for k in range(k_a + 1, k_b) if k % out_ratio == 0]
-            solution = solve_ivp(rhs, (k_a * base, k_b * base), state, method="DOP853", rtol=RTOL, atol=ATOL,
-                                 t_eval=[k * base for k in marks] + [k_b * base])   # the end is always the last
-            if not solution.success or not np.isfinite(solution.y).all():
-                raise RunError(f"monolithic: integration failed at t = {k_a * base:g} s: {solution.message}")
+            states = model.advance(k_a * base, k_b * base, [k * base for k in marks] + [k_b * base])
             if k_b % out_ratio == 0 or k_b == n_ticks:
                 marks.append(k_b)
-            for k, y in zip(marks, solution.y.T):
-                rows.append(row(y))
+            for k, y in zip(marks, states):
+                rows.append(model.row(y))
                 times.append(k)
-            state = np.concatenate((normalize(solution.y[:13, -1]), prop.project(solution.y[13:, -1])))
     except RunError as failure:
         status, error = "failed", str(failure)
     except KeyboardInterrupt:
@@ -244,5 +341,5 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     data = np.array(rows, dtype=float).reshape(len(rows), len(columns))
     return RunResult(columns=result_columns(np.array(times) * base, data, columns), units=units, status=status,
                      error=error, steps=steps, base_step=base,
-                     coupling="monolithic", stop_time=stop_time, load_time_s=0.0,
+                     coupling="monolithic", stop_time=grid.stop_time, load_time_s=0.0,
                      simulation_time_s=time.perf_counter() - start, do_steps=0, parameters=flat_parameters(values))

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 
+from ..scenario.units import unit_of_description
 from .guard import SOURCE as GUARD_SOURCE, guard_members
 from ..waiting import announced
 
@@ -38,7 +39,6 @@ SCRIPTS = {"FishCurrent": "fish_current.py", "FishBody": "fish_body.py",
 HASH_NAME = "resources/source_sha256.txt"
 SSP_NAME = "fish.ssp"
 CONTAINER_NAME = "FishRobot.fmu"     # the whole fish as one FMU (orchestrator.hosts.container)
-UNIT = re.compile(r"\[([^\[\]]+)\]\s*$")
 
 
 @dataclass(frozen=True)
@@ -88,10 +88,9 @@ def patch_model_description(xml: bytes, ranges: dict[str, tuple[float | None, fl
     variables = root.find("ModelVariables")
     units: list[str] = []
     for var in variables:
-        match = UNIT.search(var.get("description", ""))
+        unit = unit_of_description(var.get("description", ""))
         real = var.find("Real")
-        if match and real is not None:
-            unit = match.group(1).strip()
+        if unit and real is not None:
             real.set("unit", unit)
             if unit not in units:
                 units.append(unit)
