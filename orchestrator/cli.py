@@ -68,6 +68,19 @@ def _progress_bar(quiet: bool):
     return update, bar
 
 
+EXTRAS = {"video": ("cv2", "skimage"), "gui": ("fastapi", "uvicorn", "plotly"), "sweep": ("dask", "distributed")}
+
+
+def _needs(extra: str, command: str) -> None:
+    """UserError naming the optional extra `command` needs when one of its modules is
+    missing (pip install -e ".[test]" installs every extra)."""
+    import importlib.util
+    missing = [m for m in EXTRAS[extra] if importlib.util.find_spec(m) is None]
+    if missing:
+        raise UserError(f"{command} needs the '{extra}' extra (missing {', '.join(missing)}): "
+                        f"pip install -e \".[{extra}]\"")
+
+
 def _fmu_dir(args: argparse.Namespace) -> Path:
     """--fmu-dir as given, or build/ after building what is missing or out of date."""
     if args.fmu_dir:
@@ -185,6 +198,7 @@ def _roi(text: str) -> tuple[int, int, int, int]:
 
 
 def command_analyze_video(args: argparse.Namespace) -> int:
+    _needs("video", "analyze-video")
     from .video.analyze import Settings, analyze, emit_scenario
     start = time.perf_counter()
     out = Path(args.out) if args.out else Path("runs") / "video" / Path(args.video.rstrip("/")).stem.replace("*", "")
@@ -239,6 +253,7 @@ def _video_headline(report: dict, scale: float | None) -> str:
 
 
 def command_render_video(args: argparse.Namespace) -> int:
+    _needs("video", "render-video")
     from .video.render import Look, render_video
     try:
         width, height = (int(v) for v in args.size.lower().split("x"))
@@ -271,6 +286,7 @@ def _check_axes(axes, fmu_dir: Path) -> None:
 
 
 def command_sweep(args: argparse.Namespace) -> int:
+    _needs("sweep", "sweep")
     from .studies.sweep import axes_of
     from .studies.sweep_dask import run_sweep
     start = time.perf_counter()
@@ -313,6 +329,7 @@ def command_sweep(args: argparse.Namespace) -> int:
 
 
 def command_gui(args: argparse.Namespace) -> int:
+    _needs("gui", "gui")
     import uvicorn
     from .gui.app import create_app
     from .gui.access import is_wildcard

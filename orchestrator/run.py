@@ -47,12 +47,13 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
         write_summary(out_dir, {"status": "failed", "error": str(error), **base})
         raise
     try:
-        return _finish(result, scenario, out_dir, base, start, plots, quiet)
+        return _finish(result, scenario, options, out_dir, base, start, plots, quiet)
     finally:
         result.discard()
 
 
-def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float, plots: bool, quiet: bool) -> dict:
+def _finish(result, scenario: Scenario, options: RunOptions, out_dir: Path, base: dict, start: float, plots: bool,
+            quiet: bool) -> dict:
     """results.csv, summary.json with the metrics, figures and report of a run that ran."""
     try:
         with announced(f"writing {Path(out_dir) / 'results.csv'}", not quiet):
@@ -81,6 +82,7 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
         "base_step_s": result.base_step,
         "steps_s": result.steps,
         "parameters": result.parameters,
+        "parameters_as_written": _as_written({**scenario.parameters, **options.parameters}, result.parameters),
         "gm_seed": int(result.parameters.get("current.gm_seed", 0)),
         "fish": fish_geometry(result.parameters),
         **base,
@@ -100,6 +102,19 @@ def _finish(result, scenario: Scenario, out_dir: Path, base: dict, start: float,
         _try_summary(out_dir, {**summary, "status": "failed", "error": reason})
         raise RunError(reason) from None
     return summary
+
+
+def _as_written(values: dict, resolved: dict[str, float]) -> dict[str, str]:
+    """'instance.variable' (each instance a '*.variable' reached) -> the value as the user
+    wrote it, with its unit ('20 deg'); `resolved` holds the run's parameters."""
+    def text(value) -> str:
+        number = value.value if isinstance(value.value, str) else f"{value.value:g}"
+        return f"{number} {value.unit}" if value.unit else number
+    out = {}
+    for name, value in values.items():
+        for target in ([k for k in resolved if k.split(".", 1)[1] == name[2:]] if name.startswith("*.") else [name]):
+            out[target] = text(value)
+    return out
 
 
 def _try_summary(out_dir: Path, summary: dict) -> None:

@@ -178,7 +178,26 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True)
     ax.legend(loc="upper right")
+    extent = max(np.ptp(x), np.ptp(y))
+    if extent > INSET_LENGTHS * 2 * fish.semi_length:       # the fish drawn above are specks: one to scale
+        _fish_inset(ax, fish, frame, i, times[i])
     return [_save(fig, out / "track.png")]
+
+
+INSET_LENGTHS = 15      # a track longer than this many hull lengths gets an inset of the fish to scale
+
+
+def _fish_inset(ax, fish, frame, i: int, t: float) -> None:
+    """An inset in the lower right corner: the fish of row i to scale, a hull length around it."""
+    hull, tail = _outline_ned(fish, frame, i)
+    inset = ax.inset_axes([0.62, 0.06, 0.34, 0.34])
+    inset.fill(hull[1], hull[0], color="tab:orange", alpha=0.6, lw=0)
+    inset.plot(tail[1], tail[0], color="tab:red", lw=1.5)
+    centre, reach = (column(frame, "body.y")[i], column(frame, "body.x")[i]), 2 * fish.semi_length
+    inset.set(xlim=(centre[0] - reach, centre[0] + reach), ylim=(centre[1] - reach, centre[1] + reach))
+    inset.set_aspect("equal")
+    inset.set_title(f"the fish at {t:.0f} s, to scale", fontsize=8)
+    inset.tick_params(labelsize=7)
 
 
 def trajectory_3d(frame, summary: dict, out: Path) -> list[Path]:
@@ -224,7 +243,7 @@ def zigzag(frame, summary: dict, out: Path) -> list[Path]:
     draw(ax, t, np.degrees(column(frame, "controller.tail_bias")), "tail bias")
     ax.set(xlabel="time [s]", ylabel="angle [deg]", title="20/20 zig-zag: yaw and tail bias (Figs. 24-25)")
     ax.grid(True)
-    ax.legend()
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=8, frameon=False)   # off the data
     return [_save(fig, out / "zigzag.png")]
 
 

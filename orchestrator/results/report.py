@@ -23,12 +23,28 @@ def unit_of(key: str) -> str:
     return "1"
 
 
+def label_of(key: str) -> str:
+    """An axis label for a metric key: 'mean_surge_speed_m_s' -> 'mean surge speed [m/s]'."""
+    for suffix, unit in UNITS:
+        if key.endswith(suffix):
+            return f"{key[:-len(suffix)].replace('_', ' ')} [{unit}]"
+    return key.replace("_", " ")
+
+
 def _value(value) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
     if isinstance(value, list):
         return "[" + ", ".join(_value(v) for v in value) + "]"
     return html.escape(str(value))
+
+
+def _parameter_rows(summary: dict) -> str:
+    """Each parameter set: its SI value, and the value with the unit the user wrote
+    (summary's `parameters_as_written`: a zig-zag bias written in deg reads in deg)."""
+    written = summary.get("parameters_as_written", {})
+    return "".join(f"<tr><td>{html.escape(k)}</td><td>{_value(v)}</td><td>{html.escape(written.get(k, ''))}</td></tr>"
+                   for k, v in summary.get("parameters", {}).items())
 
 
 def write_report(run_dir: Path) -> Path:
@@ -58,7 +74,7 @@ td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}} img{{max-width:10
 <p>{html.escape(scenario.get('description', ''))}</p>
 <p>Scenario file {html.escape(str(scenario.get('file', '')))}, sha256 {html.escape(str(scenario.get('sha256', '')))}</p>
 <h2>Settings</h2><table><tr><th>setting</th><th>value</th></tr>{rows(settings, False)}</table>
-<h2>Parameters set by the scenario (SI)</h2><table><tr><th>parameter</th><th>value</th></tr>{rows(summary.get('parameters', {}), False)}</table>
+<h2>Parameters set by the scenario</h2><table><tr><th>parameter</th><th>value (SI)</th><th>as written</th></tr>{_parameter_rows(summary)}</table>
 <h2>Metrics</h2><table><tr><th>metric</th><th>value</th><th>unit</th></tr>{rows(metrics, True)}</table>
 <h2>Figures</h2>{images}
 <h2>Versions</h2><table>{rows(summary.get('versions', {}), False)}</table>

@@ -12,6 +12,7 @@ import pandas as pd
 
 from ..errors import UserError
 from ..results.folder import atomic_write
+from ..results.report import label_of
 from .sweep import Axis, point_key, points, run_point
 
 FMU_NAMES = ("FishCurrent.fmu", "FishController.fmu", "FishPropulsion.fmu", "FishBody.fmu")
@@ -145,7 +146,7 @@ def plot_sweep(table: pd.DataFrame, grid: list[Axis], rand: list[Axis], out: Pat
         if len(grid) == 2 and not rand:
             pivot = ok.pivot_table(index=grid[1].column, columns=grid[0].column, values=metric)
             image = ax.pcolormesh(pivot.columns, pivot.index, pivot.to_numpy(), shading="nearest", cmap="viridis")
-            fig.colorbar(image, ax=ax, label=metric)
+            fig.colorbar(image, ax=ax, label=label_of(metric))
             ax.set_xlabel(grid[0].column)
             ax.set_ylabel(grid[1].column)
         else:
@@ -158,10 +159,10 @@ def plot_sweep(table: pd.DataFrame, grid: list[Axis], rand: list[Axis], out: Pat
             if len(grid) >= 2:
                 ax.legend(fontsize=8)
             ax.set_xlabel(x)
-            ax.set_ylabel(metric)
+            ax.set_ylabel(label_of(metric))
             ax.grid(alpha=0.3)
         failed = int((table["status"] != "ok").sum())
-        ax.set_title(f"{metric}" + (f" ({failed} failed runs not shown)" if failed else ""), fontsize=10)
+        ax.set_title(label_of(metric) + (f" ({failed} failed runs not shown)" if failed else ""), fontsize=10)
         fig.tight_layout()
         path = out / f"sweep_{metric}.png"
         fig.savefig(path, dpi=110)
