@@ -252,6 +252,37 @@ def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> f
     return (total + compensation) / count
 
 
+@kernel
+def path_guidance(state, path, inputs, constants, beat: float, yaw: float, first: bool, dt: float, frequency: float,
+                  bias: float):
+    """Mode 5 (module docstring): (frequency [Hz], bias [rad], cross-track error [m]) of
+    the path's current leg by ILOS with the crab angle of the tail-beat-mean velocity,
+    advancing `state`; the tail stops after the last waypoint."""
+    kp, ki, kd, limit = constants[5], constants[6], constants[7], constants[8]
+    if first:
+        state[START_X], state[START_Y], state[SURGE_MEAN], state[SWAY_MEAN] = inputs[0], inputs[1], \
+            inputs[6], inputs[7]
+    lookahead, kappa, radius, crab_gain = constants[PATH_CONSTANTS], constants[PATH_CONSTANTS + 1], \
+        constants[PATH_CONSTANTS + 2], constants[PATH_CONSTANTS + 3]
+    period = beat_period(beat)
+    state[SURGE_MEAN] += (inputs[6] - state[SURGE_MEAN]) * dt / (period + dt)     # over a tail beat
+    state[SWAY_MEAN] += (inputs[7] - state[SWAY_MEAN]) * dt / (period + dt)
+    crab = math.atan2(state[SWAY_MEAN], state[SURGE_MEAN]) if state[SURGE_MEAN] > 0.0 else 0.0
+    cross_track = path_leg(state, path, inputs[0], inputs[1], radius)
+    if state[TARGET] < path.size // WAYPOINT_SIZE:
+        desired = state[LEG_DIRECTION] - math.atan((cross_track + kappa * state[Y_INT]) / lookahead) \
+            - crab_gain * crab
+        state[Y_INT] += dt * lookahead * cross_track / (lookahead * lookahead
+                                                        + (cross_track + kappa * state[Y_INT]) ** 2)
+        bias = heading_bias(state, wrap_angle(desired - yaw), yaw, first, dt, kp, ki, kd, limit)
+        speed = path[WAYPOINT_SIZE * int(state[TARGET]) + 3]
+        if not math.isnan(speed):
+            frequency = speed_frequency(state, speed, dt, constants[PATH_CONSTANTS + 4:])
+    else:
+        frequency, bias = 0.0, 0.0
+    return frequency, bias, cross_track
+
+
 @entry("void(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8, f8[::1], f8[::1])")
 def control_step(state, ring, path, inputs, t: float, dt: float, constants, out) -> None:
     """CONTROLLER_OUTPUTS of one sample at t [s] for a period dt [s] (module docstring)
@@ -286,27 +317,8 @@ def control_step(state, ring, path, inputs, t: float, dt: float, constants, out)
                                     constants[N_LAW_CONSTANTS:PATH_CONSTANTS])
         state[10:16] = integral                      # state[INTEGRAL] (numba takes no slice constants)
     elif mode == 5:
-        if first:
-            state[START_X], state[START_Y], state[SURGE_MEAN], state[SWAY_MEAN] = inputs[0], inputs[1], \
-                inputs[6], inputs[7]
-        lookahead, kappa, radius, crab_gain = constants[PATH_CONSTANTS], constants[PATH_CONSTANTS + 1], \
-            constants[PATH_CONSTANTS + 2], constants[PATH_CONSTANTS + 3]
-        period = beat_period(beat)
-        state[SURGE_MEAN] += (inputs[6] - state[SURGE_MEAN]) * dt / (period + dt)     # over a tail beat
-        state[SWAY_MEAN] += (inputs[7] - state[SWAY_MEAN]) * dt / (period + dt)
-        crab = math.atan2(state[SWAY_MEAN], state[SURGE_MEAN]) if state[SURGE_MEAN] > 0.0 else 0.0
-        cross_track = path_leg(state, path, inputs[0], inputs[1], radius)
-        if state[TARGET] < path.size // WAYPOINT_SIZE:
-            desired = state[LEG_DIRECTION] - math.atan((cross_track + kappa * state[Y_INT]) / lookahead) \
-                - crab_gain * crab
-            state[Y_INT] += dt * lookahead * cross_track / (lookahead * lookahead
-                                                            + (cross_track + kappa * state[Y_INT]) ** 2)
-            bias = heading_bias(state, wrap_angle(desired - yaw), yaw, first, dt, kp, ki, kd, limit)
-            speed = path[WAYPOINT_SIZE * int(state[TARGET]) + 3]
-            if not math.isnan(speed):
-                frequency = speed_frequency(state, speed, dt, constants[PATH_CONSTANTS + 4:])
-        else:
-            frequency, bias = 0.0, 0.0
+        frequency, bias, cross_track = path_guidance(state, path, inputs, constants, beat, yaw, first, dt, frequency,
+                                                     bias)
     state[PREVIOUS], state[COMMANDED] = yaw, frequency
     out[0], out[1], out[2] = frequency, undulation_angle, bias
     out[3:9] = tau

@@ -89,14 +89,19 @@ if _NUMBA is not None:
     numba, caching = _NUMBA
 
     class ContentLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
-        """Cache path <cache_dir>/<module>-<hash of the source and of this package>: the
-        same files in any folder. The package is in the key because a compiled kernel
-        contains the kernels it calls, and numba does not notice when those change."""
+        """Cache path <cache_dir>/<module>-<hash of the source, of this package and of the
+        module's import name>: the same files in any folder. The package is in the key
+        because a compiled kernel contains the kernels it calls, and numba does not notice
+        when those change; the import name because a cached kernel's environment names the
+        module it was compiled in, and an FMU's copy of the package is imported under a name
+        of its own (robofish_<hash>): seen, controller.path_guidance cached by an FMU failed
+        to load in the package ("No module named 'robofish_422d411118ab'")."""
 
         def __init__(self, py_func, py_file):
             self._py_file = py_file
             self._lineno = py_func.__code__.co_firstlineno
-            digest = hashlib.sha256(Path(py_file).read_bytes() + str(source_tag()).encode()).hexdigest()[:24]
+            digest = hashlib.sha256(Path(py_file).read_bytes() + str(source_tag()).encode()
+                                    + py_func.__module__.encode()).hexdigest()[:24]
             self._cache_path = str(cache_dir() / f"{Path(py_file).stem}-{digest}")
 
         def get_cache_path(self):

@@ -69,6 +69,29 @@ class Camera:
         return list(zip((SIZE[0] / 2 + self.scale * sx).tolist(), (SIZE[1] / 2 - self.scale * sy).tolist()))
 
 
+def _ground(draw, camera: Camera, position: np.ndarray, view: str, step: float, current: np.ndarray) -> None:
+    """The grid of `step` [m] (in the fish's horizontal plane for the top view, 0.5 m below
+    it in 3D) and the current [m/s] as arrows on it."""
+    depth = position[2] + (0.0 if view == "top" else 0.5)
+    base = np.floor(position[:2] / step) * step
+    for k in range(-6, 7):
+        for line in ((base[0] + k * step, base[1] - 6 * step, base[0] + k * step, base[1] + 6 * step),
+                     (base[0] - 6 * step, base[1] + k * step, base[0] + 6 * step, base[1] + k * step)):
+            pts = camera.pixels(np.array([[line[0], line[2]], [line[1], line[3]], [depth, depth]]))
+            draw.line(pts, fill=GRID)
+    speed = float(np.linalg.norm(current))
+    if speed > 1e-9:
+        arrow = current / speed * step * 0.6
+        for a in range(-3, 4):
+            for b in range(-3, 4):
+                start = np.array([base[0] + a * 2 * step, base[1] + b * 2 * step, depth])
+                tip = start + arrow
+                side = np.array([-arrow[1], arrow[0], 0.0]) * 0.25
+                pts = camera.pixels(np.column_stack((start, tip, tip - 0.3 * arrow + side, tip,
+                                                     tip - 0.3 * arrow - side)))
+                draw.line(pts, fill=CURRENT, width=2)
+
+
 def _frames(data: dict, fish: Fish, view: str, window: float) -> Iterator[Image.Image]:
     joints = len(fish.link_lengths)
     camera = Camera(view, SIZE[0] / window)
@@ -83,24 +106,7 @@ def _frames(data: dict, fish: Fish, view: str, window: float) -> Iterator[Image.
         image = Image.new("P", SIZE, WHITE)
         image.putpalette(PALETTE)
         draw = ImageDraw.Draw(image)
-        # grid (in the fish's horizontal plane for the top view, 0.5 m below it in 3D)
-        depth = position[2] + (0.0 if view == "top" else 0.5)
-        base = np.floor(position[:2] / step) * step
-        for k in range(-6, 7):
-            for line in ((base[0] + k * step, base[1] - 6 * step, base[0] + k * step, base[1] + 6 * step),
-                         (base[0] - 6 * step, base[1] + k * step, base[0] + 6 * step, base[1] + k * step)):
-                pts = camera.pixels(np.array([[line[0], line[2]], [line[1], line[3]], [depth, depth]]))
-                draw.line(pts, fill=GRID)
-        if speed > 1e-9:                                  # current arrows on the grid
-            arrow = current / speed * step * 0.6
-            for a in range(-3, 4):
-                for b in range(-3, 4):
-                    start = np.array([base[0] + a * 2 * step, base[1] + b * 2 * step, depth])
-                    tip = start + arrow
-                    side = np.array([-arrow[1], arrow[0], 0.0]) * 0.25
-                    pts = camera.pixels(np.column_stack((start, tip, tip - 0.3 * arrow + side, tip,
-                                                         tip - 0.3 * arrow - side)))
-                    draw.line(pts, fill=CURRENT, width=2)
+        _ground(draw, camera, position, view, step, current)
         trail = np.vstack((data["body.x"][:i + 1], data["body.y"][:i + 1], data["body.z"][:i + 1]))[:, ::2]
         if trail.shape[1] > 1:
             draw.line(camera.pixels(trail), fill=TRAIL, width=2)

@@ -53,12 +53,16 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path, host: str = "1
             raise HTTPException(422, f"unknown scenario '{name}'; scenarios: {', '.join(names)}")
         return Path(scenario_dir) / f"{name}.csv"
 
-    def job(run_id: str):
-        found = jobs.get(run_id)
-        if found is None:
-            raise HTTPException(404, f"no run {run_id}")
-        return found
+    _design_routes(app, names, scenario_path)
+    _run_routes(app, jobs, fmu_dir, scenario_path)
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    app.router.on_shutdown.append(jobs.shutdown)
+    app.state.jobs = jobs
+    return AccessGuard(app, allowed_hosts(host, port, list(allow_hosts)))
 
+
+def _design_routes(app: FastAPI, names: list[str], scenario_path) -> None:
+    """The page, plotly.js, and the design's spec, checks, outline, saving and loading."""
     @app.get("/", response_class=HTMLResponse)
     def page() -> str:
         return (STATIC / "index.html").read_text()
@@ -81,6 +85,33 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path, host: str = "1
     def outline(body: Design) -> dict:
         errors = model.validate(body.values)
         return {"errors": errors, "outline": None if errors else model.outline(body.values)}
+
+    @app.post("/api/scenario", response_class=PlainTextResponse)
+    def save(body: Design) -> str:
+        errors = model.validate(body.values)
+        if errors:
+            raise HTTPException(422, {"errors": errors})
+        return model.scenario_text(body.values, scenario_path(body.scenario))
+
+    @app.post("/api/load")
+    def load(body: Loaded) -> dict:
+        with tempfile.TemporaryDirectory(prefix="robofish_gui_") as tmp:
+            path = Path(tmp) / "design.csv"
+            path.write_text(body.text)
+            try:
+                values = model.design_from_scenario(path)
+            except UserError as error:
+                raise HTTPException(422, str(error).replace(str(path), "the file")) from None
+        return {"values": values}
+
+
+def _run_routes(app: FastAPI, jobs: Jobs, fmu_dir: Path, scenario_path) -> None:
+    """Starting a run, its state, cancelling it, its animation and files."""
+    def job(run_id: str):
+        found = jobs.get(run_id)
+        if found is None:
+            raise HTTPException(404, f"no run {run_id}")
+        return found
 
     @app.post("/api/runs")
     def start(body: Design) -> dict:
@@ -119,26 +150,3 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path, host: str = "1
         if path.parent != folder or not path.is_file():
             raise HTTPException(404, f"no file {name} in run {run_id}")
         return FileResponse(path, filename=name if path.suffix == ".csv" else None)
-
-    @app.post("/api/scenario", response_class=PlainTextResponse)
-    def save(body: Design) -> str:
-        errors = model.validate(body.values)
-        if errors:
-            raise HTTPException(422, {"errors": errors})
-        return model.scenario_text(body.values, scenario_path(body.scenario))
-
-    @app.post("/api/load")
-    def load(body: Loaded) -> dict:
-        with tempfile.TemporaryDirectory(prefix="robofish_gui_") as tmp:
-            path = Path(tmp) / "design.csv"
-            path.write_text(body.text)
-            try:
-                values = model.design_from_scenario(path)
-            except UserError as error:
-                raise HTTPException(422, str(error).replace(str(path), "the file")) from None
-        return {"values": values}
-
-    app.mount("/static", StaticFiles(directory=STATIC), name="static")
-    app.router.on_shutdown.append(jobs.shutdown)
-    app.state.jobs = jobs
-    return AccessGuard(app, allowed_hosts(host, port, list(allow_hosts)))

@@ -173,29 +173,41 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         "scale_px_per_m": scale,
         "bouts": [_bout_entry(b, times, result.centroids, valid, head_fixed) for b in bouts],
     }
-    report["limits"] = _limits(bouts, report["tail_beat_frequency_hz"], footage.fps, len(valid))
-    report["reliable"] = not report["limits"]
-    if not report["reliable"]:
-        report["unreliable_estimates"] = {key: report[key] for key in HEADLINE}
-        report.update({key: None for key in HEADLINE})
+    _qualify(report, bouts, footage.fps, len(valid))
     if scale is not None:
         _to_metres(report, scale)
         for entry in report["bouts"]:
             _to_metres(entry, scale)
         if speed is not None and not head_fixed:
             report["swimming_speed_body_lengths_s"] = speed / length_px
-    out_dir = Path(out_dir)
+    _write_outputs(Path(out_dir), report, footage, roi, result, lines, dict(zip(valid, measures)),
+                   (times, tip, angle, bouts), scale, overlay_video)
+    return report
+
+
+def _qualify(report: dict, bouts: list[Bout], fps: float, frames: int) -> None:
+    """The report's limits and `reliable`; unreliable, its headline figures go to
+    `unreliable_estimates` and read null."""
+    report["limits"] = _limits(bouts, report["tail_beat_frequency_hz"], fps, frames)
+    report["reliable"] = not report["limits"]
+    if not report["reliable"]:
+        report["unreliable_estimates"] = {key: report[key] for key in HEADLINE}
+        report.update({key: None for key in HEADLINE})
+
+
+def _write_outputs(out_dir: Path, report: dict, footage: Footage, roi, result: Track, lines, by_frame: dict,
+                   signals: tuple, scale: float | None, overlay_video: bool) -> None:
+    """midline.csv, the figures (signals: times, tip, angle, bouts), the overlay if asked
+    for, and kinematics.json last (its presence marks a finished analysis)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    by_frame = dict(zip(valid, measures))
     _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, by_frame, footage.fps, scale)
     from .figures import contact_sheet, overlay, signal_figures
-    signal_figures(out_dir, times, tip, angle, bouts, report, scale)
+    signal_figures(out_dir, *signals, report, scale)
     contact_sheet(out_dir / "contact_sheet.png", result.stills, result.masks, lines, by_frame)
     if overlay_video:
         overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
     text = json.dumps(report, indent=2)
     atomic_write(out_dir / "kinematics.json", lambda tmp: tmp.write_text(text))
-    return report
 
 
 HEADLINE = ("tail_beat_frequency_hz", "tail_beat_frequency_uncertainty_hz", "tail_beat_frequency_zero_crossing_hz",
