@@ -17,11 +17,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from robofish.interface import COMMUNICATION_STEPS, TAIL_MASS
+from robofish.interface import COMMUNICATION_STEPS, ETA, FORCES, NU, TAIL_MASS
 
-SNAME_ETA = ("x", "y", "z", "phi", "theta", "psi")
-SNAME_NU = ("u", "v", "w", "p", "q", "r")
-SNAME_TAU = ("X", "Y", "Z", "K", "M", "N")
+SNAME_ETA = tuple(n for n, _, _ in ETA)         # x, y, z, phi, theta, psi (the FMUs' variable tables)
+SNAME_NU = tuple(n for n, _, _ in NU)           # u, v, w, p, q, r
+SNAME_TAU = tuple(n for n, _, _ in FORCES)      # X, Y, Z, K, M, N
 
 
 @dataclass(frozen=True)

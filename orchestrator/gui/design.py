@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robofish.parameters import Fish, flatten, unflatten
+from robofish.interface import VARIABLE_RANGES
+from robofish.parameters import Current, Fish, flatten, unflatten
 
 from ..figures import fishdraw
 from ..errors import UserError
@@ -43,24 +44,32 @@ def _fish_controls() -> list[Control]:
     labels = {"nose_length": "nose length", "body_length": "body length (behind the nose)",
               "body_radius": "body radius", "fin_span": "caudal fin span", "fin_chord": "caudal fin chord"}
     out = []
-    for name, value, _ in flatten(Fish()):
+    for name, value, meta in flatten(Fish()):
         link = name.split("_")
-        if name in labels or (link[0] == "link" and link[2] in ("length", "height")):
+        if name in labels or (link[0] == "link" and link[2] in ("length", "height", "mass")):
             label = labels.get(name) or f"tail link {link[1]} {link[2]}"
-            out.append(Control(name, label, "mm", f"*.{name}", round(value * 1000, 6), low=0.0))
-        elif link[0] == "link" and link[2] == "mass":
-            out.append(Control(name, f"tail link {link[1]} mass", "g", f"*.{name}", round(value * 1000, 6),
-                               low=0.0, low_open=False))
+            unit = "g" if link[-1] == "mass" else "mm"
+            out.append(Control(name, label, unit, f"*.{name}", round(value * 1000, 6), *_scaled(meta, 1000.0)))
     return out
 
 
+def _scaled(meta: dict, factor: float) -> tuple:
+    """(low, high, low_open, high_open) of a record field's range (robofish.parameters), in
+    the page's unit (SI x factor): the ranges are written once, in the records."""
+    scale = lambda bound: None if bound is None else bound * factor    # noqa: E731
+    return scale(meta["lo"]), scale(meta["hi"]), meta["lo_open"], meta["hi_open"]
+
+
+_CURRENT = {name: meta for name, _, meta in flatten(Current())}
+_GAIT = VARIABLE_RANGES["FishController"]          # the gait commands' closed ranges [Hz, rad]
 CONTROLS = _fish_controls() + [
-    Control("frequency", "tail-beat frequency", "Hz", "controller.frequency", 1.0, 0.0, None, False,
+    Control("frequency", "tail-beat frequency", "Hz", "controller.frequency", 1.0, *_GAIT["frequency"], False, False,
             group="swimming"),
-    Control("undulation_angle", "undulation angle", "deg", "controller.undulation_angle", 42.0, 0.0, 90.0, False,
-            group="swimming"),
+    Control("undulation_angle", "undulation angle", "deg", "controller.undulation_angle", 42.0,
+            *(math.degrees(b) for b in _GAIT["undulation_angle"]), False, False, group="swimming"),
     Control("bias", "tail bias (open loop)", "deg", "controller.bias", 0.0, -90.0, 90.0, group="swimming"),
-    Control("current_speed", "current speed", "m/s", "current.current_speed", 0.0, 0.0, None, False, group="water"),
+    Control("current_speed", "current speed", "m/s", "current.current_speed", 0.0,
+            *_scaled(_CURRENT["current_speed"], 1.0), group="water"),
     Control("current_direction", "current direction (to, from north)", "deg", "current.current_direction", 90.0,
             group="water"),
     Control("stop_time", "simulated time", "s", "stop_time", 20.0, 0.0, 3600.0, high_open=False, group="run"),

@@ -10,12 +10,13 @@ from typing import Callable
 
 import pandas as pd
 
+from ..cosim.system import fish_system
 from ..errors import UserError
 from ..results.folder import atomic_write
 from ..results.report import label_of
 from .sweep import Axis, point_key, points, run_point
 
-FMU_NAMES = ("FishCurrent.fmu", "FishController.fmu", "FishPropulsion.fmu", "FishBody.fmu")
+FMU_NAMES = tuple(f"{c.fmu}.fmu" for c in fish_system().components)     # what each worker is sent
 
 
 @contextmanager
