@@ -65,8 +65,8 @@ _GAIT = VARIABLE_RANGES["FishController"]          # the gait commands' closed r
 CONTROLS = _fish_controls() + [
     Control("frequency", "tail-beat frequency", "Hz", "controller.frequency", 1.0, *_GAIT["frequency"], False, False,
             group="swimming"),
-    Control("undulation_angle", "undulation angle", "deg", "controller.undulation_angle", 42.0,
-            *(math.degrees(b) for b in _GAIT["undulation_angle"]), False, False, group="swimming"),
+    Control("undulation_angle", "undulation angle", "deg", "controller.undulation_angle", 42.0,     # 90 deg itself
+            *(math.degrees(b) for b in _GAIT["undulation_angle"]), False, True, group="swimming"),   # refused by the FMU
     Control("bias", "tail bias (open loop)", "deg", "controller.bias", 0.0, -90.0, 90.0, group="swimming"),
     Control("current_speed", "current speed", "m/s", "current.current_speed", 0.0,
             *_scaled(_CURRENT["current_speed"], 1.0), group="water"),
