@@ -245,8 +245,11 @@ class Reference:
         nu_r = relative_velocity(y[:13], self.vc)
         self.outputs[self.by_kind["FishPropulsion"]] = interface.propulsion_outputs(self.models.prop, y[13:], nu_r,
                                                                                    self.commands[0])
-        self.outputs[self.by_kind["FishBody"]] = interface.body_outputs(y[:13], self.vc)
+        self._body_outputs(y)
         return [v for c in self.system.components for v in self.outputs[c.name]]
+
+    def _body_outputs(self, y: np.ndarray) -> None:
+        self.outputs[self.by_kind["FishBody"]] = interface.body_outputs(y[:13], self.vc)
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt: the body and the tail coupled exactly, the sampled inputs held."""
@@ -282,7 +285,7 @@ class Reference:
         """The controller's sample at t [s]: its connected inputs from the outputs that
         drive them (the body's now), the others from `command(name)`."""
         name = self.by_kind["FishController"]
-        self.row(self.state)
+        self._body_outputs(self.state)                  # what the controller reads (body -> controller)
         sources = {variable: self.outputs[origin][index] for variable, origin, index in self.links.sampled[name]}
         inputs = [sources[n] if n in sources else command(n) for n, _, _ in interface.CONTROLLER_INPUTS]
         self.outputs[name] = self.models.law.step(t, step, np.array(inputs)).tolist()

@@ -161,7 +161,7 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
     times, x, y = column(frame, "time"), column(frame, "body.x"), column(frame, "body.y")
     ax.plot(*thinned(y, x), lw=0.8, color="tab:blue", label="track (CG)")
     every = max(1, int(round(len(times) / 12)))
-    for i in range(0, len(times), every):
+    for i in range(0, len(times), every):           # the last one drawn is the inset's, if there is one
         hull, tail = _outline_ned(fish, frame, i)
         ax.fill(hull[1], hull[0], color="tab:orange", alpha=0.5, lw=0)
         ax.plot(tail[1], tail[0], color="tab:red", lw=1.2)
@@ -180,20 +180,19 @@ def track(frame, summary: dict, out: Path) -> list[Path]:
     ax.legend(loc="upper right")
     extent = max(np.ptp(x), np.ptp(y))
     if extent > INSET_LENGTHS * 2 * fish.semi_length:       # the fish drawn above are specks: one to scale
-        _fish_inset(ax, fish, frame, i, times[i])
+        _fish_inset(ax, hull, tail, (y[i], x[i]), 2 * fish.semi_length, times[i])
     return [_save(fig, out / "track.png")]
 
 
 INSET_LENGTHS = 15      # a track longer than this many hull lengths gets an inset of the fish to scale
 
 
-def _fish_inset(ax, fish, frame, i: int, t: float) -> None:
-    """An inset in the lower right corner: the fish of row i to scale, a hull length around it."""
-    hull, tail = _outline_ned(fish, frame, i)
+def _fish_inset(ax, hull, tail, centre: tuple[float, float], reach: float, t: float) -> None:
+    """An inset in the lower right corner: the fish's hull and tail (NED outlines) to scale,
+    `reach` [m] around its CG `centre` (east, north) [m], at time t [s]."""
     inset = ax.inset_axes([0.62, 0.06, 0.34, 0.34])
     inset.fill(hull[1], hull[0], color="tab:orange", alpha=0.6, lw=0)
     inset.plot(tail[1], tail[0], color="tab:red", lw=1.5)
-    centre, reach = (column(frame, "body.y")[i], column(frame, "body.x")[i]), 2 * fish.semi_length
     inset.set(xlim=(centre[0] - reach, centre[0] + reach), ylim=(centre[1] - reach, centre[1] + reach))
     inset.set_aspect("equal")
     inset.set_title(f"the fish at {t:.0f} s, to scale", fontsize=8)

@@ -138,7 +138,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     times = np.array(valid, dtype=float) / footage.fps
     length_px = float(np.median([lines[i].length for i in valid]))
 
-    ms, tip, spans, head_fraction, pivot_found, envelope = _bending(result, lines, valid, settings, footage.fps)
+    ms, tip, spans, head_fraction, pivot_found, envelope = _bending(result, lines, valid, length_px, settings,
+                                                                    footage.fps)
     pivot = settings.pivot_fraction or pivot_found
     measures = [repivot(m, lines[i], pivot) for m, i in zip(ms, valid)]
     angle, lateral = np.array([m.tail_angle for m in measures]), np.array([m.lateral for m in measures])
@@ -215,13 +216,13 @@ HEADLINE = ("tail_beat_frequency_hz", "tail_beat_frequency_uncertainty_hz", "tai
             "body_wavelength_px", "body_wave_speed_px_s")
 
 
-def _bending(result: Track, lines, valid: list[int], settings: Settings, fps: float):
+def _bending(result: Track, lines, valid: list[int], length: float, settings: Settings, fps: float):
     """Each frame's measures (the tail angle still from mid-length), the tail tip's
     signal, the bouts, the head fraction used and the bending point with its envelope:
     the head's axis from in front of the bending point, found with that axis (from
-    MAX_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02)."""
+    MAX_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02); the
+    body's slices cut from the median midline `length` [px]."""
     head_fraction = settings.head_fraction or MAX_HEAD_FRACTION
-    length = float(np.median([lines[i].length for i in valid]))
     count = slice_count(length)
     for _ in range(3):
         ms = [measure(result.masks[i], lines[i], head_fraction, 0.5) for i in valid]

@@ -184,7 +184,8 @@ def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarra
     other outliers (beyond 3 robust standard deviations) left out of the fit."""
     ratio = image[::step, ::step] / np.maximum(background[::step, ::step], 1e-3)
     design, r = _quadratic_design(*ratio.shape), ratio.ravel()
-    keep = np.abs(r - _middle(r)) <= 3 * 1.4826 * _middle(np.abs(r - _middle(r))) + 1e-6
+    level = _middle(r)
+    keep = np.abs(r - level) <= 3 * 1.4826 * _middle(np.abs(r - level)) + 1e-6
     for _ in range(2):
         kept = design[keep]            # normal equations: a 6 x 6 solve (lstsq's SVD costs ms a frame)
         coef = np.linalg.solve(kept.T @ kept + 1e-9 * np.eye(6), kept.T @ r[keep])
