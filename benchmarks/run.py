@@ -47,7 +47,7 @@ REPEATS = 3             # process runs per scenario: the median is reported, and
 TRAJECTORY_AT_100_HZ = ("--step", "body=0.01", "--step", "propulsion=0.01", "--step", "controller=0.02",
                         "--set", "body.max_substep=0.005")      # orchestrator run options
 HISTORY = HERE / "history.jsonl"     # one line per recorded run (benchmarks/run.py --record)
-KERNEL_MODES = {"aot": {}, "jit": {"ROBOFISH_AOT": "0"}, "python": {"ROBOFISH_JIT": "0"}}
+KERNEL_MODES = {"compiled": {}, "python": {"ROBOFISH_KERNELS": "python"}}
 
 
 def timed_process(args: list[str]) -> tuple[float, float, int]:
@@ -113,15 +113,15 @@ def fmi_overhead(name: str, simulated: float, steps: dict[str, float], parameter
 
 
 def kernel_modes(stop: float | None, out: Path) -> list[dict]:
-    """The trajectory as a fresh process with the kernels compiled ahead of time, by numba
-    at load (its cache warmed by a first run) and as plain Python (robofish.jit)."""
+    """The trajectory as a fresh process with the kernels compiled ahead of time and as plain
+    Python (robofish.kernels)."""
     stop_args = ["--stop-time", str(stop)] if stop else []
     rows = []
     for mode, env in KERNEL_MODES.items():
         args = orchestrator("run", "trajectory", "--out", str(out / f"mode_{mode}"), "--quiet", "--no-plots",
                             *stop_args)
         with _environment(env):
-            timed_process(args)                           # warms numba's cache; the others alike
+            timed_process(args)                           # warms the file system's caches
             wall, least, memory = median_process(args, REPEATS)
         summary = json.loads((out / f"mode_{mode}" / "summary.json").read_text())
         rows.append({"mode": mode, "process_wall_s": wall, "process_wall_least_s": least,
@@ -400,8 +400,8 @@ nothing, the co-simulation takes
 
 ## The compiled kernels earn their start-up
 
-The trajectory with the physics kernels (robofish.jit) compiled ahead of time by `python build.py`
-(the default), compiled by numba when the FMUs load (its on-disk cache warm), and as plain Python:
+The trajectory with the physics kernels (robofish.kernels) compiled ahead of time by `python build.py`
+(the default) and as plain Python:
 
 {modes_markdown(results['kernel_modes'])}
 

@@ -8,7 +8,7 @@ import tempfile
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
-from orchestrator.hosts.fmu_builder import build_all
+from orchestrator.hosts.fmu_builder import build_all, compile_kernels
 from orchestrator.cli import main
 
 
@@ -25,6 +25,13 @@ def scratch_folders(tmp_path_factory):
     else:
         os.environ["TMPDIR"] = saved
     tempfile.tempdir = None
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """The physics kernels compiled before the first test calls one: an entry keeps the mode
+    of its first call (robofish.kernels), and the build would compile them later."""
+    compile_kernels()
 
 
 @pytest.fixture(scope="session", autouse=True)

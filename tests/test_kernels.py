@@ -1,9 +1,10 @@
-"""The compiled physics kernels (robofish.jit): ahead of time, just in time and plain
-Python give the same steps, and the build ships a current ahead-of-time module."""
+"""The physics kernels (robofish.kernels): compiled ahead of time and plain Python give the
+same steps, the build ships a current compiled module, and a stale one is not used."""
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -17,7 +18,7 @@ from orchestrator.hosts.fmu_builder import FMU_SRC, SCRIPTS
 PROBE = r"""
 import json, math, sys
 import numpy as np
-from robofish import jit
+from robofish import kernels
 from robofish.body import body_model, initial_state
 from robofish.controller import Controller, ControllerSettings
 from robofish.interface import body_step, propulsion_step
@@ -40,7 +41,7 @@ propulsion_step(z1, p_inputs, p_inputs[3:] * 0.9, 0.01, 0.01, 5, tail.shape.scal
 law = Controller(4, ControllerSettings(), body)
 out = law.step(1.0, 0.02, np.array([0.1, 0.2, 1.1, 0.05, -0.1, 0.3, 0.1, 0.0, 0.0, 0.01, 0.0, 0.02,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.2, 0.0, -3.0]))
-print(json.dumps({"mode": jit.MODE, "body": [*x1, *body_out], "propulsion": [*z1, *prop_out],
+print(json.dumps({"mode": kernels.mode(), "body": [*x1, *body_out], "propulsion": [*z1, *prop_out],
                   "controller": [*out, *law.integral]}))
 """
 
@@ -55,12 +56,12 @@ def probe(**env: str) -> dict:
 @pytest.fixture(scope="module")
 def results(fmu_dir) -> dict:
     """{mode: results}; the fmu_dir fixture has run the build, which compiles the module."""
-    runs = [probe(), probe(ROBOFISH_AOT="0"), probe(ROBOFISH_JIT="0")]
+    runs = [probe(), probe(ROBOFISH_KERNELS="python")]
     return {run["mode"]: run for run in runs}
 
 
 def test_the_build_compiles_the_kernels_ahead_of_time_and_ships_them(fmu_dir, results):
-    assert set(results) == {"aot", "jit", "python"}
+    assert set(results) == {"compiled", "python"}
     for fmu in (fmu_dir / f"{name}.fmu" for name in SCRIPTS):
         names = zipfile.ZipFile(fmu).namelist()
         package = next(n.split("/")[1] for n in names if n.startswith("resources/robofish_") and n.count("/") == 2)
@@ -69,24 +70,54 @@ def test_the_build_compiles_the_kernels_ahead_of_time_and_ships_them(fmu_dir, re
 
 
 @pytest.mark.parametrize("part", ["body", "propulsion", "controller"])
-@pytest.mark.parametrize("mode", ["jit", "python"])
-def test_every_mode_computes_the_same_step(results, mode, part):
-    reference = np.array(results["aot"][part])
+def test_compiled_and_python_compute_the_same_step(results, part):
+    reference = np.array(results["python"][part])
     assert np.all(np.isfinite(reference)) and np.any(reference != 0.0)
-    np.testing.assert_allclose(results[mode][part], reference, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(results["compiled"][part], reference, rtol=1e-12, atol=1e-15)
 
 
-def test_a_module_built_from_other_sources_is_not_used(tmp_path):
-    """A stale stamp makes the package fall back to just-in-time compilation."""
-    package = tmp_path / "robofish"
-    package.mkdir()
+def _copy_package(folder, compiled: bool = True):
+    """The package's sources (and its compiled module if `compiled`) copied into `folder`/robofish."""
+    package = folder / "robofish"
+    package.mkdir(exist_ok=True)
     for path in (FMU_SRC / "robofish").iterdir():
-        if path.suffix in (".py", ".so", ".pyd", ".tag"):
+        if path.suffix == ".py" or (compiled and path.suffix in (".so", ".pyd", ".tag")):
             (package / path.name).write_bytes(path.read_bytes())
+    return package
+
+
+def _mode(folder, before: str = "") -> str:
+    """How the entries run in a fresh interpreter in `folder` that runs `before` after the import."""
+    code = f"import robofish, numpy\n{before}\nrobofish.body.normalize(numpy.ones(13))\nprint(robofish.kernels.mode())"
+    return subprocess.run([sys.executable, "-c", code], cwd=folder, capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def test_a_module_built_from_other_sources_is_not_used(fmu_dir, tmp_path):
+    """The same sources run compiled; a stale stamp makes the package run as plain Python."""
+    package = _copy_package(tmp_path)
+    assert _mode(tmp_path) == "compiled"
     (package / "body.py").write_text((package / "body.py").read_text() + "\n# changed\n")
-    done = subprocess.run([sys.executable, "-c", "from robofish import jit; print(jit.MODE)"], cwd=tmp_path,
-                          capture_output=True, text=True, check=True)
-    assert done.stdout.strip() == "jit"
+    assert _mode(tmp_path) == "python"
+
+
+def test_a_module_compiled_after_the_import_is_used(fmu_dir, tmp_path):
+    """The entries choose their mode at their first call: a process that imported the package
+    before the build compiled the module (the first `orchestrator run`) runs compiled."""
+    _copy_package(tmp_path, compiled=False)
+    build = (f"import shutil, pathlib; [shutil.copy(p, 'robofish') for p in pathlib.Path({str(FMU_SRC)!r}, "
+             "'robofish').glob('_aot.*')]")
+    assert _mode(tmp_path) == "python"
+    assert _mode(tmp_path, build) == "compiled"
+
+
+def test_fmus_run_compiled_in_the_process_that_built_them(fmu_dir):
+    """The build imports each FMU's copy of the package from a folder it then deletes (and
+    this process built the FMUs): their entries keep the compiled module found at import."""
+    from fmpy import simulate_fmu
+    simulate_fmu(str(fmu_dir / "FishBody.fmu"), stop_time=0.05, output_interval=0.01)
+    copies = [m for name, m in sys.modules.items() if re.fullmatch(r"robofish_[0-9a-f]{12}\.kernels", name)]
+    assert copies and {m.mode() for m in copies} == {"compiled"}
 
 
 def test_the_public_functions_take_strided_views():

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .jit import kernel
+from .kernels import kernel
 from .kinematics import cross, skew
 
 

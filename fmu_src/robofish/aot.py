@@ -1,20 +1,29 @@
-"""Ahead-of-time compilation of the kernels Python calls (jit.entry) into `robofish/_aot`.
+"""Ahead-of-time compilation of the entries (kernels.entry) into `robofish/_aot`.
 
 `python build.py` runs `ensure_compiled`, which runs this module as a script in a child
-process with ROBOFISH_AOT=0 and ROBOFISH_JIT=1: there every kernel is a numba dispatcher
-that numba.pycc can compile into the entries. The module is stamped with
-`jit.source_tag()` (exported as `source_tag`, and written beside it in `_aot.tag`), so
-that a module built from other sources is never used. It is built for this machine's
-Python and platform (linux x86_64 here); elsewhere the kernels fall back to numba's
-just-in-time compilation or plain Python (jit.py).
+process with ROBOFISH_KERNELS=numba: there every kernel is a numba dispatcher that
+numba.pycc compiles into the entries. The module is stamped with `kernels.source_tag()`
+(exported as `source_tag`, and written beside it in `_aot.tag`), so that a module built
+from other sources is never used. It is built for this machine's Python and platform
+(linux x86_64 here); elsewhere, build the FMUs there, or they run as plain Python.
+
+Why numba.pycc, pending deprecation since numba 0.57: numba has no replacement yet (0.68:
+"Replacement technology is being developed"), and its just-in-time compilation is no
+substitute inside an FMU. A host unpacks each FMU into a new folder, and numba's on-disk
+cache is keyed by the source's path, so every load would compile again (seconds per
+FMU), or the cache would need numba's private locator classes; and numba's start alone
+costs a second and 90 MB a process. The compiled module needs numba only here, at build
+time; the warning is silenced for this one import. If pycc goes, the build says so and
+the FMUs run as plain Python until the replacement is adopted.
 """
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+import warnings
 
-from .jit import ENTRIES, PACKAGE, source_tag
+from .kernels import ENTRIES, PACKAGE, source_tag
 
 MODULE = "_aot"
 TAG_FILE = PACKAGE / f"{MODULE}.tag"
@@ -32,7 +41,7 @@ def ensure_compiled() -> bool:
     the compiler's last lines if compilation fails."""
     if is_current():
         return False
-    env = {**os.environ, "ROBOFISH_AOT": "0", "ROBOFISH_JIT": "1"}
+    env = {**os.environ, "ROBOFISH_KERNELS": "numba"}
     done = subprocess.run([sys.executable, "-m", f"{__package__}.aot"], cwd=PACKAGE.parent, env=env,
                           capture_output=True, text=True)
     if done.returncode != 0:
@@ -49,7 +58,10 @@ def stamp() -> int:
 def compile_entries() -> None:
     """Compile every entry and `source_tag` into PACKAGE/_aot (needs numba and a C compiler)."""
     global _TAG
-    from numba.pycc import CC
+    from numba.core.errors import NumbaPendingDeprecationWarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
+        from numba.pycc import CC
 
     from . import body, controller, interface, kinematics, propulsor  # noqa: F401  (register the entries)
     _TAG = source_tag()

@@ -23,7 +23,7 @@ import numpy as np
 from .added_mass import added_mass, added_mass_coriolis, appendage_added_mass
 from .damping import DragModel, drag_force, drag_model, fin_plates
 from .integrators import rk4_stage, rk4_update
-from .jit import array, entry, kernel
+from .kernels import array, entry, kernel
 from .kinematics import cross, euler_from_entries, quaternion_from_euler, quaternion_rate, rotation_entries, to_body
 from .parameters import Fish, Water
 from .restoring import restoring_force

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body import BodyModel
-from .jit import array, entry, kernel
+from .kernels import array, entry, kernel
 from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force

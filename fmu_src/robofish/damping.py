@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .added_mass import plate_added_mass
-from .jit import kernel
+from .kernels import kernel
 from .parameters import Fish, Water
 
 STRIPS = 16  # Gauss-Legendre nodes along the hull; exact for polynomials of degree 31

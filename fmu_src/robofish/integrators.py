@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .jit import kernel
+from .kernels import kernel
 
 Derivative = Callable[[float, np.ndarray], np.ndarray]
 

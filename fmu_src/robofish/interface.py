@@ -14,7 +14,7 @@ import numpy as np
 from .body import body_advance, body_output_values, body_output_values_into, mass_inverse
 from .controller import MODES, OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE, ControllerSettings
 from .current import current_velocity
-from .jit import array, entry
+from .kernels import array, entry
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
 from .propulsor import Propulsor, propulsion_advance, propulsion_output_values, propulsion_output_values_into
 

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .jit import kernel
+from .kernels import kernel
 
 
 def skew(a: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import kernel
+from .kernels import kernel
 
 
 def virtual_mass(water_density: float, span: float, beta: float, aspect_ratio: float = 0.0) -> float:

@@ -35,7 +35,7 @@ import numpy as np
 
 from .added_mass import plate_added_mass
 from .integrators import rk4_stage, rk4_update
-from .jit import array, entry, kernel
+from .kernels import array, entry, kernel
 from .lighthill import reactive_force, virtual_mass
 from .parameters import Fish, Gait, Servo, Thrust, Water
 from .servo import clip_rate_into, joint_acceleration, servo_constants

@@ -8,7 +8,7 @@ Expanded with Euler angles it is Fossen's gvect, checked against it in the tests
 """
 from __future__ import annotations
 
-from .jit import kernel
+from .kernels import kernel
 from .kinematics import cross
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .jit import kernel
+from .kernels import kernel
 from .parameters import Fish, Gait
 
 PHASE_SAMPLES = 256      # phases per cycle for the link fit and the undulation-angle table

@@ -8,7 +8,7 @@ processes that unpack at once both end with one whole entry. Entries not used fo
 MAX_AGE_S and temporary folders older than an hour are removed when an FMU is unpacked.
 A sweep's workers keep the FMU archives they receive there too (`stored_archives`).
 Cache folder: ROBOFISH_CACHE_DIR, else $XDG_CACHE_HOME/robofish or ~/.cache/robofish
-(robofish.jit's), else the system's temporary folder when that cannot be written.
+(as numba's cache of the build), else the system's temporary folder when that cannot be written.
 """
 from __future__ import annotations
 

@@ -280,7 +280,7 @@ def _renamed(text: str, tag: str) -> str:
 
 def compile_kernels() -> bool:
     """Compile the physics kernels ahead of time (robofish.aot) unless they are current;
-    True if compiled. Without a C compiler the FMUs fall back to numba's JIT (a warning)."""
+    True if compiled. Without a C compiler the FMUs run as plain Python (a warning)."""
     from robofish import aot
     try:
         return aot.ensure_compiled()
