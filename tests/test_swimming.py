@@ -151,7 +151,7 @@ def test_a_beating_tail_in_an_ideal_fluid_cannot_accelerate_the_fish():
         roll=0.0, lift=0 * drag.lift))
     model = propulsor(FISH, WATER, Servo(), GAIT, Thrust())
     constants = model.constants.copy()
-    constants[6] = 0.0                                          # m_v: no trailing-edge force
+    constants.m_v = 0.0                                         # no trailing-edge force
     x, z = initial_state(np.array([0, 0, 1.0, 0, 0, 0]), np.zeros(6)), model.initial_state()
     body_out, tail_out, inputs, h = np.empty(19), np.empty(31), np.zeros(21), 0.0025
     scale = model.shape.scale_for(math.radians(42.0))

@@ -23,7 +23,7 @@ import subprocess
 import sys
 import warnings
 
-from .kernels import ENTRIES, PACKAGE, source_tag
+from .kernels import ENTRIES, PACKAGE, RECORD_TYPES, source_tag
 
 MODULE = "_aot"
 TAG_FILE = PACKAGE / f"{MODULE}.tag"
@@ -63,12 +63,15 @@ def compile_entries() -> None:
         warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
         from numba.pycc import CC
 
+    import numba
+
     from . import body, controller, interface, kinematics, propulsor  # noqa: F401  (register the entries)
     _TAG = source_tag()
     cc = CC(MODULE)
     cc.output_dir = str(PACKAGE)
+    names = {**vars(numba.types), **{name: numba.from_dtype(dtype) for name, dtype in RECORD_TYPES.items()}}
     for name, (fn, signature) in ENTRIES.items():
-        cc.export(name, signature)(fn)
+        cc.export(name, eval(signature, {}, names))(fn)      # a signature string, as numba reads it
     cc.export("source_tag", "i8()")(stamp)
     cc.compile()
     TAG_FILE.write_text(f"{_TAG}\n")

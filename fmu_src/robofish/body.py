@@ -23,7 +23,7 @@ import numpy as np
 from .added_mass import added_mass, added_mass_coriolis, appendage_added_mass
 from .damping import DragModel, drag_force, drag_model, fin_plates
 from .integrators import rk4_stage, rk4_update
-from .kernels import array, entry, kernel
+from .kernels import array, entry, kernel, record, record_type
 from .kinematics import cross, euler_from_entries, quaternion_from_euler, quaternion_rate, rotation_entries, to_body
 from .parameters import Fish, Water
 from .restoring import restoring_force
@@ -32,13 +32,34 @@ from .rigid_body import fish_inertia, rigid_body_coriolis, rigid_body_mass
 STATE_SIZE = 13
 
 
+# The body's constants for the kernels, read by name (`pack_body_constants`): the drag
+# stations of damping.DragModel, up to MAX_STATIONS of each kind and MAX_FINS lifting fins
+# (a four-link fish has 16 + 6 sway stations and 3 fins); M_A and M^-1 row by row.
+MAX_STATIONS = 64
+MAX_FINS = 3
+BODY_CONSTANTS = record_type("BodyConstants", [
+    ("mass", "f8"), ("weight", "f8"), ("buoyancy", "f8"), ("cb_height", "f8"), ("inertia", "f8", (3,)),
+    ("m_added", "f8", (36,)), ("m_inverse", "f8", (36,)), ("rho", "f8"), ("viscosity", "f8"),
+    ("transition", "f8"), ("roll", "f8"), ("axial", "i8"), ("sway", "i8"), ("heave", "i8"), ("fins", "i8"),
+    ("axial_area", "f8", (MAX_STATIONS,)), ("axial_length", "f8", (MAX_STATIONS,)),
+    ("sway_x", "f8", (MAX_STATIONS,)), ("sway_cda", "f8", (MAX_STATIONS,)),
+    ("heave_x", "f8", (MAX_STATIONS,)), ("heave_cda", "f8", (MAX_STATIONS,)), ("lift", "f8", (4 * MAX_FINS,))])
+
+
 @kernel
-def body_derivative_into(out, x, tau, current_ned, mass, inertia, m_added, m_inverse, weight, buoyancy, cb_height,
-                         rho, viscosity, transition, axial_area, axial_length, roll, sway_x, sway_cda, heave_x,
-                         heave_cda, lift) -> None:
-    """x_dot into `out` for state x, body force tau [N, N m] and NED current [m/s]; the
-    constants are those of `unpack_body_constants` (from rho on those of damping.drag_force;
-    M_A and M^-1 as 36 numbers row by row)."""
+def body_drag(nu_r, c) -> tuple[float, ...]:
+    """damping.drag_force for the velocity nu_r relative to the water, from the body's
+    constants `c` (a BODY_CONSTANTS record)."""
+    return drag_force(nu_r, c.rho, c.viscosity, c.transition, c.axial_area[:c.axial], c.axial_length[:c.axial],
+                      c.roll, c.sway_x[:c.sway], c.sway_cda[:c.sway], c.heave_x[:c.heave], c.heave_cda[:c.heave],
+                      c.lift[:4 * c.fins])
+
+
+@kernel
+def body_derivative_into(out, x, tau, current_ned, c, m_inverse) -> None:
+    """x_dot into `out` for state x, body force tau [N, N m] and NED current [m/s]; `c` the
+    body's constants (a BODY_CONSTANTS record), `m_inverse` the inverse mass matrix to use
+    (c.m_inverse, or a step's with the bent tail's added mass: `mass_inverse`)."""
     e0, e1, e2, e3 = x[3], x[4], x[5], x[6]
     u, v, w, p, q, r = x[7], x[8], x[9], x[10], x[11], x[12]
     rot = rotation_entries(e0, e1, e2, e3)
@@ -46,11 +67,11 @@ def body_derivative_into(out, x, tau, current_ned, mass, inertia, m_added, m_inv
     uc, vc, wc = to_body(rot, current_ned)
     nu_r = (u - uc, v - vc, w - wc, p, q, r)
     nu_c_dot = cross((uc, vc, wc), (p, q, r))            # -w x v_c = v_c x w
-    c_rb = rigid_body_coriolis(mass, inertia, (u, v, w, p, q, r))
+    m_added = c.m_added
+    c_rb = rigid_body_coriolis(c.mass, c.inertia, (u, v, w, p, q, r))
     c_a = added_mass_coriolis(m_added, nu_r)
-    damping = drag_force(nu_r, rho, viscosity, transition, axial_area, axial_length, roll, sway_x, sway_cda,
-                         heave_x, heave_cda, lift)
-    g = restoring_force((r20, r21, r22), weight, buoyancy, cb_height)
+    damping = body_drag(nu_r, c)
+    g = restoring_force((r20, r21, r22), c.weight, c.buoyancy, c.cb_height)
     out[0] = r00 * u + r01 * v + r02 * w
     out[1] = r10 * u + r11 * v + r12 * w
     out[2] = r20 * u + r21 * v + r22 * w
@@ -67,41 +88,27 @@ def body_derivative_into(out, x, tau, current_ned, mass, inertia, m_added, m_inv
         out[7 + i] = acceleration
 
 
-@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8[::1])")
+@entry("f8[::1](f8[::1], f8[::1], f8[::1], BodyConstants[::1])")
 def body_derivative(x, tau, current_ned, constants) -> np.ndarray:
     """x_dot for state x, body force tau [N, N m] and NED current [m/s]; `constants` is
     `BodyModel.constants` (`body_derivative_into`)."""
     out = np.empty(STATE_SIZE)
-    body_derivative_into(out, x, tau, current_ned, *unpack_body_constants(constants))
+    c = constants[0]
+    body_derivative_into(out, x, tau, current_ned, c, c.m_inverse)
     return out
 
 
 def pack_body_constants(mass: float, inertia, m_added, m_inverse, weight: float, buoyancy: float,
-                        cb_height: float, drag: DragModel) -> np.ndarray:
-    """The body's constants in one array (one argument costs a compiled call less than
-    twenty): [m, W, B, h_B, rho, nu, Re_t, roll, N_axial, N_sway, N_heave, N_lift, I (3),
-    M_A (36), M^-1 (36), axial areas, axial lengths, sway x, sway C_D A, heave x, heave C_D A,
-    fin lift (4 N_lift)]; `unpack_body_constants` reads it."""
-    head = [mass, weight, buoyancy, cb_height, drag.rho, drag.viscosity, drag.transition, drag.roll,
-            len(drag.axial_area), len(drag.sway_x), len(drag.heave_x), len(drag.lift) // 4]
-    return np.concatenate((head, inertia, np.ravel(m_added), np.ravel(m_inverse), drag.axial_area,
-                           drag.axial_length, drag.sway_x, drag.sway_cda, drag.heave_x, drag.heave_cda,
-                           drag.lift)).astype(float)
-
-
-@kernel
-def unpack_body_constants(c: np.ndarray) -> tuple:
-    """(mass, inertia, M_A, M^-1, weight, buoyancy, cb_height, rho, viscosity, transition,
-    axial areas, axial lengths, roll, sway_x, sway_cda, heave_x, heave_cda, lift) of
-    `pack_body_constants`, arrays as views."""
-    n_axial, n_sway, n_heave, n_lift = int(c[8]), int(c[9]), int(c[10]), int(c[11])
-    axial = 87                                   # 12 + 3 + 36 + 36
-    sway = axial + 2 * n_axial
-    heave = sway + 2 * n_sway
-    lift = heave + 2 * n_heave
-    return (c[0], c[12:15], c[15:51], c[51:87], c[1], c[2], c[3], c[4], c[5], c[6], c[axial:axial + n_axial],
-            c[axial + n_axial:sway], c[7], c[sway:sway + n_sway], c[sway + n_sway:heave], c[heave:heave + n_heave],
-            c[heave + n_heave:lift], c[lift:lift + 4 * n_lift])
+                        cb_height: float, drag: DragModel) -> np.recarray:
+    """The body's constants as a BODY_CONSTANTS record (one argument costs a compiled call
+    less than twenty): mass [kg], weight and buoyancy [N], CB height [m], inertia [kg m2],
+    M_A and M^-1 (6x6), and the drag model's coefficients."""
+    return record(BODY_CONSTANTS, mass=mass, weight=weight, buoyancy=buoyancy, cb_height=cb_height,
+                  inertia=inertia, m_added=m_added, m_inverse=m_inverse, rho=drag.rho, viscosity=drag.viscosity,
+                  transition=drag.transition, roll=drag.roll, axial=len(drag.axial_area), sway=len(drag.sway_x),
+                  heave=len(drag.heave_x), fins=len(drag.lift) // 4, axial_area=drag.axial_area,
+                  axial_length=drag.axial_length, sway_x=drag.sway_x, sway_cda=drag.sway_cda,
+                  heave_x=drag.heave_x, heave_cda=drag.heave_cda, lift=drag.lift)
 
 
 @kernel
@@ -132,17 +139,17 @@ def mass_inverse(constants, tail_mass) -> np.ndarray:
     propulsor.tail_water_into), by Gauss-Jordan elimination without pivoting (M + G is the
     mass matrix of the fish with its bent tail: symmetric positive definite); M^-1 itself
     (a copy) when G is zero."""
-    params = unpack_body_constants(constants)
+    c = constants[0]
     if not np.any(tail_mass != 0.0):
-        return params[3].copy()
+        return c.m_inverse.copy()
     a = np.zeros((6, 12))
     for i in range(6):
         for k in range(6):
-            a[i, k] = params[2][6 * i + k]
+            a[i, k] = c.m_added[6 * i + k]
         a[i, 6 + i] = 1.0
     for i in range(3):
-        a[i, i] += params[0]
-        a[3 + i, 3 + i] += params[1][i]
+        a[i, i] += c.mass
+        a[3 + i, 3 + i] += c.inertia[i]
     rows, cols = (0, 0, 0, 1, 1, 5), (0, 1, 5, 1, 5, 5)
     for e in range(6):
         a[rows[e], cols[e]] += tail_mass[e]
@@ -169,19 +176,18 @@ def body_advance(x, tau, current_ned, h: float, substeps: int, constants, m_inve
     """Advance the state x in place over a step h [s] at constant tau and current:
     `substeps` RK4 steps, the quaternion normalised after each; `constants` is
     `BodyModel.constants`, `m_inverse` the step's inverse mass matrix (`mass_inverse`)."""
-    full = unpack_body_constants(constants)
-    params = (full[0], full[1], full[2], m_inverse) + full[4:]
+    c = constants[0]
     k1, k2, k3, k4, stage = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),
                              np.empty(STATE_SIZE), np.empty(STATE_SIZE))
     dt = h / substeps
     for _ in range(substeps):
-        body_derivative_into(k1, x, tau, current_ned, *params)
+        body_derivative_into(k1, x, tau, current_ned, c, m_inverse)
         rk4_stage(stage, x, k1, 0.5 * dt)
-        body_derivative_into(k2, stage, tau, current_ned, *params)
+        body_derivative_into(k2, stage, tau, current_ned, c, m_inverse)
         rk4_stage(stage, x, k2, 0.5 * dt)
-        body_derivative_into(k3, stage, tau, current_ned, *params)
+        body_derivative_into(k3, stage, tau, current_ned, c, m_inverse)
         rk4_stage(stage, x, k3, dt)
-        body_derivative_into(k4, stage, tau, current_ned, *params)
+        body_derivative_into(k4, stage, tau, current_ned, c, m_inverse)
         rk4_update(x, k1, k2, k3, k4, dt)
         normalize_into(x)
 
@@ -198,7 +204,7 @@ class BodyModel:
     drag: DragModel
     weight: float
     buoyancy: float
-    constants: np.ndarray = None    # the constants above packed for the kernels (pack_body_constants)
+    constants: np.recarray = None   # the constants above as one record for the kernels (pack_body_constants)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "constants", pack_body_constants(

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body import BodyModel
-from .kernels import array, entry, kernel
+from .kernels import array, entry, kernel, record, record_type
 from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
@@ -113,9 +113,22 @@ INTEGRAL = slice(10, 16)
 TARGET, REACHED, Y_INT, START_X, START_Y, LEG_DIRECTION, SURGE_MEAN, SWAY_MEAN, SPEED_INTEGRAL, COMMANDED = \
     range(16, 26)
 STATE_SIZE = 26
-N_LAW_CONSTANTS = 9      # mode and the settings of modes 1-3, then the track constants (22), then the path's (8)
-PATH_CONSTANTS = N_LAW_CONSTANTS + 22
 OUTPUT_SIZE = 20         # tail frequency, undulation angle, bias, tau (6), error (6), heading, path (4)
+# What the law measures and is commanded each sample [SI], read by name: eta, nu, the
+# commanded gait (frequency [Hz], undulation angle and bias [rad]) and eta_ref; a view of
+# the 21 inputs in this order (Controller.step).
+CONTROLLER_INPUTS = record_type("ControllerInputs", [
+    ("eta", "f8", (6,)), ("nu", "f8", (6,)), ("frequency", "f8"), ("undulation_angle", "f8"), ("bias", "f8"),
+    ("eta_ref", "f8", (6,))])
+# The law's constants (Controller.constants): the mode, ControllerSettings of modes 1-3 and
+# 5 by their names, and the track's gains per DOF with its restoring-force estimate.
+CONTROLLER_CONSTANTS = record_type("ControllerConstants", [
+    ("mode", "i8"), ("maneuver_start_time", "f8"), ("turn_bias", "f8"), ("zigzag_bias", "f8"),
+    ("zigzag_threshold", "f8"), ("heading_kp", "f8"), ("heading_ki", "f8"), ("heading_kd", "f8"),
+    ("bias_limit", "f8"), ("track_kp", "f8", (6,)), ("track_ki", "f8", (6,)), ("track_kd", "f8", (6,)),
+    ("track_integral_limit", "f8"), ("weight", "f8"), ("buoyancy", "f8"), ("cb_height", "f8"),
+    ("path_lookahead", "f8"), ("path_kappa", "f8"), ("path_acceptance_radius", "f8"), ("path_crab_gain", "f8"),
+    ("path_stride", "f8"), ("path_speed_kp", "f8"), ("path_speed_ki", "f8"), ("path_max_frequency", "f8")])
 
 
 class Controller:
@@ -135,12 +148,10 @@ class Controller:
         s = settings
         w = np.repeat([s.track_bandwidth, s.track_attitude_bandwidth], 3)
         kp, kd, ki = 3.0 * model.m_total * w * w, 3.0 * model.m_total * w, model.m_total * w ** 3
-        self.constants = np.concatenate((
-            [mode, s.maneuver_start_time, s.turn_bias, s.zigzag_bias, s.zigzag_threshold, s.heading_kp,
-             s.heading_ki, s.heading_kd, s.bias_limit],
-            kp, ki, kd, [s.track_integral_limit, model.weight, model.buoyancy, model.fish.cb_height],
-            [s.path_lookahead, s.path_kappa, s.path_acceptance_radius, s.path_crab_gain, s.path_stride,
-             s.path_speed_kp, s.path_speed_ki, s.path_max_frequency]))
+        settings_fields = {name: getattr(s, name) for name in CONTROLLER_CONSTANTS.names if hasattr(s, name)}
+        self.constants = record(CONTROLLER_CONSTANTS, mode=mode, **settings_fields, track_kp=kp, track_ki=ki,
+                                track_kd=kd, weight=model.weight, buoyancy=model.buoyancy,
+                                cb_height=model.fish.cb_height)
         self.state = np.zeros(STATE_SIZE)
         self.state[SIGN] = 1.0
         self.ring = np.zeros(64)         # the yaw samples of the heading average, grown by `step`
@@ -158,14 +169,14 @@ class Controller:
 
     def step(self, t: float, dt: float, inputs: np.ndarray) -> np.ndarray:
         """CONTROLLER_OUTPUTS at time t [s] for a sample period dt [s] from the
-        CONTROLLER_INPUTS vector (eta, nu, frequency, undulation angle, bias, eta_ref), in
-        the array `outputs` (overwritten by the next step)."""
-        inputs = array(inputs)
+        inputs vector (eta, nu, frequency, undulation angle, bias, eta_ref: CONTROLLER_INPUTS),
+        in the array `outputs` (overwritten by the next step)."""
+        measured = array(inputs).view(CONTROLLER_INPUTS, np.recarray)
         if self.mode == 4:
-            check_euler_attitude(float(inputs[4]))
+            check_euler_attitude(float(measured.eta[0, 4]))
         if self.state[RING_COUNT] >= self.ring.size:        # no room for the sample this step adds
             self.ring = _regrown(self.ring, self.state, 2 * self.ring.size)
-        control_step(self.state, self.ring, self.path, inputs, t, dt, self.constants, self.outputs)
+        control_step(self.state, self.ring, self.path, measured, t, dt, self.constants, self.outputs)
         return self.outputs
 
 
@@ -253,72 +264,69 @@ def tail_beat_heading(state, ring, psi: float, frequency: float, dt: float) -> f
 
 
 @kernel
-def path_guidance(state, path, inputs, constants, beat: float, yaw: float, first: bool, dt: float, frequency: float,
+def path_guidance(state, path, m, c, beat: float, yaw: float, first: bool, dt: float, frequency: float,
                   bias: float):
     """Mode 5 (module docstring): (frequency [Hz], bias [rad], cross-track error [m]) of
     the path's current leg by ILOS with the crab angle of the tail-beat-mean velocity,
-    advancing `state`; the tail stops after the last waypoint."""
-    kp, ki, kd, limit = constants[5], constants[6], constants[7], constants[8]
+    advancing `state`; `m` the sample's CONTROLLER_INPUTS record, `c` the law's constants.
+    The tail stops after the last waypoint."""
+    eta, nu = m.eta, m.nu
     if first:
-        state[START_X], state[START_Y], state[SURGE_MEAN], state[SWAY_MEAN] = inputs[0], inputs[1], \
-            inputs[6], inputs[7]
-    lookahead, kappa, radius, crab_gain = constants[PATH_CONSTANTS], constants[PATH_CONSTANTS + 1], \
-        constants[PATH_CONSTANTS + 2], constants[PATH_CONSTANTS + 3]
+        state[START_X], state[START_Y], state[SURGE_MEAN], state[SWAY_MEAN] = eta[0], eta[1], nu[0], nu[1]
+    lookahead, kappa = c.path_lookahead, c.path_kappa
     period = beat_period(beat)
-    state[SURGE_MEAN] += (inputs[6] - state[SURGE_MEAN]) * dt / (period + dt)     # over a tail beat
-    state[SWAY_MEAN] += (inputs[7] - state[SWAY_MEAN]) * dt / (period + dt)
+    state[SURGE_MEAN] += (nu[0] - state[SURGE_MEAN]) * dt / (period + dt)     # over a tail beat
+    state[SWAY_MEAN] += (nu[1] - state[SWAY_MEAN]) * dt / (period + dt)
     crab = math.atan2(state[SWAY_MEAN], state[SURGE_MEAN]) if state[SURGE_MEAN] > 0.0 else 0.0
-    cross_track = path_leg(state, path, inputs[0], inputs[1], radius)
+    cross_track = path_leg(state, path, eta[0], eta[1], c.path_acceptance_radius)
     if state[TARGET] < path.size // WAYPOINT_SIZE:
         desired = state[LEG_DIRECTION] - math.atan((cross_track + kappa * state[Y_INT]) / lookahead) \
-            - crab_gain * crab
+            - c.path_crab_gain * crab
         state[Y_INT] += dt * lookahead * cross_track / (lookahead * lookahead
                                                         + (cross_track + kappa * state[Y_INT]) ** 2)
-        bias = heading_bias(state, wrap_angle(desired - yaw), yaw, first, dt, kp, ki, kd, limit)
+        bias = heading_bias(state, wrap_angle(desired - yaw), yaw, first, dt, c)
         speed = path[WAYPOINT_SIZE * int(state[TARGET]) + 3]
         if not math.isnan(speed):
-            frequency = speed_frequency(state, speed, dt, constants[PATH_CONSTANTS + 4:])
+            frequency = speed_frequency(state, speed, dt, c)
     else:
         frequency, bias = 0.0, 0.0
     return frequency, bias, cross_track
 
 
-@entry("void(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8, f8[::1], f8[::1])")
+@entry("void(f8[::1], f8[::1], f8[::1], ControllerInputs[::1], f8, f8, ControllerConstants[::1], f8[::1])")
 def control_step(state, ring, path, inputs, t: float, dt: float, constants, out) -> None:
     """CONTROLLER_OUTPUTS of one sample at t [s] for a period dt [s] (module docstring)
     into `out` (OUTPUT_SIZE), advancing `state` and `ring` in place (Controller); `path`
-    is the waypoints' rows flattened, `constants` Controller.constants."""
-    mode, start_time, turn_bias, zigzag_bias, threshold = constants[0], constants[1], constants[2], \
-        constants[3], constants[4]
-    kp, ki, kd, limit = constants[5], constants[6], constants[7], constants[8]
+    is the waypoints' rows flattened, `inputs` the sample's CONTROLLER_INPUTS record,
+    `constants` Controller.constants."""
+    m, c = inputs[0], constants[0]
+    mode = c.mode
     first = state[RING_COUNT] == 0.0
-    frequency, undulation_angle, bias = inputs[12], inputs[13], inputs[14]
+    frequency, undulation_angle, bias = m.frequency, m.undulation_angle, m.bias
     beat = state[COMMANDED] if mode == 5 and not first else frequency     # the tail's own beat in mode 5
-    yaw = tail_beat_heading(state, ring, inputs[5], beat, dt)
-    error = tracking_error(inputs[15:21], inputs[0:6])
+    yaw = tail_beat_heading(state, ring, m.eta[5], beat, dt)
+    error = tracking_error(m.eta_ref, m.eta)
     tau = np.zeros(6)
     cross_track = 0.0
-    active = t >= start_time - 1e-9
+    active = t >= c.maneuver_start_time - 1e-9
     if active and state[STARTED] == 0.0:
         state[STARTED], state[YAW_START] = 1.0, yaw
     if mode == 1 and active:
-        bias = turn_bias
+        bias = c.turn_bias
     elif mode == 2 and active:
         change = yaw - state[YAW_START]
-        if state[SIGN] > 0 and change >= threshold:
+        if state[SIGN] > 0 and change >= c.zigzag_threshold:
             state[SIGN] = -1.0
-        elif state[SIGN] < 0 and change <= -threshold:
+        elif state[SIGN] < 0 and change <= -c.zigzag_threshold:
             state[SIGN] = 1.0
-        bias = state[SIGN] * zigzag_bias
+        bias = state[SIGN] * c.zigzag_bias
     elif mode == 3:
-        bias = heading_bias(state, wrap_angle(inputs[20] - yaw), yaw, first, dt, kp, ki, kd, limit)
+        bias = heading_bias(state, wrap_angle(m.eta_ref[5] - yaw), yaw, first, dt, c)
     elif mode == 4:
-        tau, integral = track_force(inputs[0:6], inputs[6:12], error, state[10:16], dt,
-                                    constants[N_LAW_CONSTANTS:PATH_CONSTANTS])
+        tau, integral = track_force(m.eta, m.nu, error, state[10:16], dt, c)
         state[10:16] = integral                      # state[INTEGRAL] (numba takes no slice constants)
     elif mode == 5:
-        frequency, bias, cross_track = path_guidance(state, path, inputs, constants, beat, yaw, first, dt, frequency,
-                                                     bias)
+        frequency, bias, cross_track = path_guidance(state, path, m, c, beat, yaw, first, dt, frequency, bias)
     state[PREVIOUS], state[COMMANDED] = yaw, frequency
     out[0], out[1], out[2] = frequency, undulation_angle, bias
     out[3:9] = tau
@@ -331,10 +339,11 @@ def control_step(state, ring, path, inputs, t: float, dt: float, constants, out)
 
 
 @kernel
-def heading_bias(state, heading_error: float, yaw: float, first: bool, dt: float, kp: float, ki: float,
-                 kd: float, limit: float) -> float:
+def heading_bias(state, heading_error: float, yaw: float, first: bool, dt: float, c) -> float:
     """The heading hold's bias [rad] for a heading error [rad] (PID, D on the rate of the
-    tail-beat-mean yaw [rad]), limited to +-limit, its integral not advanced in saturation."""
+    tail-beat-mean yaw [rad]; the gains and limit of the law's constants `c`), limited to
+    +-limit, its integral not advanced in saturation."""
+    kp, ki, kd, limit = c.heading_kp, c.heading_ki, c.heading_kd, c.bias_limit
     state[HEADING_INTEGRAL] += heading_error * dt
     rate = 0.0 if first else (yaw - state[PREVIOUS]) / dt
     command = kp * heading_error + ki * state[HEADING_INTEGRAL] - kd * rate
@@ -373,11 +382,11 @@ def path_leg(state, path, x: float, y: float, radius: float) -> float:
 
 
 @kernel
-def speed_frequency(state, speed: float, dt: float, constants) -> float:
+def speed_frequency(state, speed: float, dt: float, c) -> float:
     """The tail-beat frequency [Hz] for a desired speed [m/s]: speed / stride plus a PI loop
     on the surge velocity averaged over a tail beat (state[SURGE_MEAN]), within [0,
-    highest]; `constants` are the path's [stride, kp, ki, highest] onwards."""
-    stride, gain, integral_gain, highest = constants[0], constants[1], constants[2], constants[3]
+    highest]; the stride, gains and highest frequency of the law's constants `c`."""
+    stride, gain, integral_gain, highest = c.path_stride, c.path_speed_kp, c.path_speed_ki, c.path_max_frequency
     speed_error = speed - state[SURGE_MEAN]
     command = speed / stride + gain * speed_error + state[SPEED_INTEGRAL] + integral_gain * speed_error * dt
     if 0.0 <= command <= highest:                # anti-windup: the integral only moves inside the range
@@ -395,12 +404,12 @@ def tracking_error(eta_ref, eta) -> np.ndarray:
 
 
 @kernel
-def track_force(eta, nu, error, integral, dt: float, constants) -> tuple[np.ndarray, np.ndarray]:
+def track_force(eta, nu, error, integral, dt: float, c) -> tuple[np.ndarray, np.ndarray]:
     """tau = g_hat(eta) + J^T(eta) [Kp e + Ki int e] - Kd nu [N, N m] (Fossen 2011 eq. 12.150)
-    and the integral Ki int e advanced by dt [s], each entry limited to +-limit; `constants`
-    is [Kp (6), Ki (6), Kd (6), limit, W, B, h_B] (the end of Controller.constants)."""
-    kp, ki, kd = constants[0:6], constants[6:12], constants[12:18]
-    limit, weight, buoyancy, cb_height = constants[18], constants[19], constants[20], constants[21]
+    and the integral Ki int e advanced by dt [s], each entry limited to +-limit; the gains,
+    limit and restoring-force estimate (W, B, h_B) of the law's constants `c`."""
+    kp, ki, kd = c.track_kp, c.track_ki, c.track_kd
+    limit, weight, buoyancy, cb_height = c.track_integral_limit, c.weight, c.buoyancy, c.cb_height
     new_integral = np.empty(6)
     for i in range(6):
         new_integral[i] = min(limit, max(-limit, integral[i] + ki[i] * error[i] * dt))

@@ -12,7 +12,8 @@ import math
 import numpy as np
 
 from .body import body_advance, body_output_values, body_output_values_into, mass_inverse
-from .controller import MODES, OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE, ControllerSettings
+from .controller import CONTROLLER_INPUTS as CONTROLLER_INPUTS_RECORD, MODES, OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE
+from .controller import ControllerSettings
 from .current import current_velocity
 from .kernels import array, entry
 from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
@@ -119,6 +120,8 @@ CONTROLLER_OUTPUTS = ([("tail_frequency", "tail-beat frequency to the propulsion
                          ("path_reached", "path: waypoints reached within the acceptance radius so far [1]"),
                          ("path_waypoints", "path: number of waypoints of the path [1]")])
 assert len(CONTROLLER_OUTPUTS) == CONTROLLER_OUTPUT_SIZE, "controller.control_step writes these outputs"
+assert [n for n, _, _ in CONTROLLER_INPUTS][12:15] == list(CONTROLLER_INPUTS_RECORD.names[2:5]) and \
+    CONTROLLER_INPUTS_RECORD.itemsize == 8 * len(CONTROLLER_INPUTS), "controller.Controller.step reads them by name"
 CURRENT_OUTPUTS = [("current_north", "current velocity, north [m/s]"),
                    ("current_east", "current velocity, east [m/s]"),
                    ("current_down", "current velocity, down [m/s]"),
@@ -139,7 +142,7 @@ def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, freque
                                     tail_mass, model.constants).tolist()
 
 
-@entry("void(f8[::1], f8[::1], f8, i8, f8[::1], f8[::1])")
+@entry("void(f8[::1], f8[::1], f8, i8, BodyConstants[::1], f8[::1])")
 def body_step(x, inputs, h: float, substeps: int, constants, outputs) -> None:
     """Advance the body state x in place over a step h [s] and write its BODY_OUTPUTS into
     `outputs`, for the BODY_INPUTS vector `inputs` (forces of the propulsion and of the
@@ -151,7 +154,7 @@ def body_step(x, inputs, h: float, substeps: int, constants, outputs) -> None:
     body_output_values_into(outputs, x, current)
 
 
-@entry("void(f8[::1], f8[::1], f8[::1], f8, f8, i8, f8, f8[::1], f8[::1])")
+@entry("void(f8[::1], f8[::1], f8[::1], f8, f8, i8, f8, PropulsionConstants[::1], f8[::1])")
 def propulsion_step(z, inputs, previous_nu_r, previous_step: float, h: float, substeps: int, scale: float,
                     constants, outputs) -> None:
     """Advance the propulsion state z in place over a step h [s] and write its

@@ -36,6 +36,7 @@ import numpy as np
 F = TypeVar("F", bound=Callable)
 PACKAGE = Path(__file__).parent
 ENTRIES: dict[str, tuple[Callable, str]] = {}   # name -> (Python function, numba signature)
+RECORD_TYPES: dict[str, np.dtype] = {}          # name -> dtype of a record the signatures name (`record_type`)
 REQUESTED = os.environ.get("ROBOFISH_KERNELS", "compiled").strip().lower()
 if REQUESTED not in ("compiled", "python", "numba"):
     raise ValueError(f"ROBOFISH_KERNELS must be compiled or python, got {REQUESTED!r}")
@@ -118,6 +119,33 @@ def entry(signature: str) -> Callable[[F], F]:
             return chosen[0](*args)
         return call
     return mark
+
+
+def record_type(name: str, fields: list[tuple]) -> np.dtype:
+    """The numpy structured dtype of `fields` ((name, type) or (name, type, shape) each),
+    registered under `name` for the entries' signatures ("BodyConstants[::1]"): constants
+    that numba reads by field name. A field of a shape holds up to that many numbers, its
+    count in a field of its own."""
+    dtype = np.dtype(fields, align=True)
+    RECORD_TYPES[name] = dtype
+    return dtype
+
+
+def record(dtype: np.dtype, **values) -> np.recarray:
+    """One record of `dtype` from `values` by field name (an array of one, as the entries
+    take it; its fields read as attributes); a shorter sequence fills the front of its
+    field, the rest stays 0. ValueError naming a field too small for its values."""
+    out = np.zeros(1, dtype).view(np.recarray)
+    for name, value in values.items():
+        column = out[name]
+        if column.ndim == 1:
+            column[0] = value
+            continue
+        flat = np.ravel(value)
+        if flat.size > column[0].size:
+            raise ValueError(f"{name}: {flat.size} values, room for {column[0].size}")
+        column[0].reshape(-1)[:flat.size] = flat
+    return out
 
 
 def array(values) -> np.ndarray:

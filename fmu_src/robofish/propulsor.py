@@ -35,104 +35,107 @@ import numpy as np
 
 from .added_mass import plate_added_mass
 from .integrators import rk4_stage, rk4_update
-from .kernels import array, entry, kernel
+from .kernels import array, entry, kernel, record, record_type
 from .lighthill import reactive_force, virtual_mass
 from .parameters import Fish, Gait, Servo, Thrust, Water
 from .servo import clip_rate_into, joint_acceleration, servo_constants
 from .tail import GaitShape, chain_point, gait_shape, joint_command, tip_kinematics
 
 
+# The propulsion's constants for the kernels, read by name (`pack_propulsion_constants`):
+# the servos' (servo.servo_constants), the gait generator's rate [rad/s], the fin chord [m],
+# x of joint 0 [m], the virtual mass m_v [kg/m], and per joint (up to MAX_JOINTS) the gait's
+# amplitude [1] and phase [rad], the link's length [m] and the water's added mass of each
+# link and of the fin [kg] (`tail_water_into`).
+MAX_JOINTS = 16
+PROPULSION_CONSTANTS = record_type("PropulsionConstants", [
+    ("natural_frequency", "f8"), ("damping_ratio", "f8"), ("max_angle", "f8"), ("max_rate", "f8"),
+    ("transition_rate", "f8"), ("fin_chord", "f8"), ("x0", "f8"), ("m_v", "f8"), ("joints", "i8"),
+    ("amplitudes", "f8", (MAX_JOINTS,)), ("phases", "f8", (MAX_JOINTS,)), ("links", "f8", (MAX_JOINTS,)),
+    ("segment_mass", "f8", (MAX_JOINTS + 1,))])
+
+
 @kernel
-def propulsion_derivative_into(out, z, frequency: float, scale: float, bias: float, amplitudes, phases,
-                               natural_frequency: float, damping_ratio: float, max_angle: float,
-                               max_rate: float, transition_rate: float) -> None:
+def propulsion_derivative_into(out, z, frequency: float, scale: float, bias: float, c) -> None:
     """z_dot into `out` for the tail-beat frequency [Hz], commanded amplitude scale
-    (tail.GaitShape.scale_for) and bias [rad]; the gait's joint amplitudes and phases,
-    the servo's constants (servo.servo_constants) and the gait generator's rate [rad/s]."""
-    n = len(amplitudes)
+    (tail.GaitShape.scale_for) and bias [rad]; `c` the propulsion's constants (a
+    PROPULSION_CONSTANTS record)."""
+    n = c.joints
+    amplitudes, phases = c.amplitudes[:n], c.phases[:n]
     gait = 1 + 2 * n
     out[0] = 2.0 * math.pi * frequency
     for j in range(n):
         command = joint_command(j, z[0], z[gait], z[gait + 2], amplitudes, phases)
         out[1 + j] = z[1 + n + j]
-        out[1 + n + j] = joint_acceleration(z[1 + j], z[1 + n + j], command, natural_frequency, damping_ratio,
-                                            max_angle, max_rate)
-    a = transition_rate
+        out[1 + n + j] = joint_acceleration(z[1 + j], z[1 + n + j], command, c.natural_frequency, c.damping_ratio,
+                                            c.max_angle, c.max_rate)
+    a = c.transition_rate
     out[gait], out[gait + 2] = z[gait + 1], z[gait + 3]
     out[gait + 1] = a * (0.25 * a * (scale - z[gait]) - z[gait + 1])
     out[gait + 3] = a * (0.25 * a * (bias - z[gait + 2]) - z[gait + 3])
 
 
-@entry("f8[::1](f8[::1], f8, f8, f8, f8[::1])")
+@entry("f8[::1](f8[::1], f8, f8, f8, PropulsionConstants[::1])")
 def propulsion_derivative(z, frequency: float, scale: float, bias: float, constants) -> np.ndarray:
     """z_dot (`propulsion_derivative_into`); `constants` is `Propulsor.constants`."""
     out = np.empty(len(z))
-    propulsion_derivative_into(out, z, frequency, scale, bias, *unpack_propulsion_constants(constants)[:7])
+    propulsion_derivative_into(out, z, frequency, scale, bias, constants[0])
     return out
 
 
 def pack_propulsion_constants(shape: GaitShape, servo: Servo, transition_rate: float, links, fin_chord: float,
-                              x0: float, m_v: float, segment_mass) -> np.ndarray:
-    """The propulsion's constants in one array: [servo constants (4), fin chord, x of joint 0,
-    m_v, N, gait transition rate, joint amplitudes (N), joint phases (N), link lengths (N),
-    segment added masses (N + 1)]; `unpack_propulsion_constants` reads it."""
-    head = [*servo_constants(servo), fin_chord, x0, m_v, len(links), transition_rate]
-    return np.concatenate((head, shape.amplitudes, shape.phases, links, segment_mass)).astype(float)
+                              x0: float, m_v: float, segment_mass) -> np.recarray:
+    """The propulsion's constants as a PROPULSION_CONSTANTS record."""
+    natural_frequency, damping_ratio, max_angle, max_rate = servo_constants(servo)
+    return record(PROPULSION_CONSTANTS, natural_frequency=natural_frequency, damping_ratio=damping_ratio,
+                  max_angle=max_angle, max_rate=max_rate, transition_rate=transition_rate, fin_chord=fin_chord,
+                  x0=x0, m_v=m_v, joints=len(links), amplitudes=shape.amplitudes, phases=shape.phases, links=links,
+                  segment_mass=segment_mass)
 
 
-@kernel
-def unpack_propulsion_constants(c: np.ndarray) -> tuple:
-    """(amplitudes, phases, natural frequency, damping ratio, max angle, max rate, transition
-    rate, links, fin chord, x0, m_v, segment masses) of `pack_propulsion_constants`: the
-    arguments of `propulsion_derivative_into` after the bias (the first 7), then those of
-    `tail_force` after nu_r (the next 4), then `tail_water_into`'s last."""
-    n = int(c[7])
-    return (c[9:9 + n], c[9 + n:9 + 2 * n], c[0], c[1], c[2], c[3], c[8], c[9 + 2 * n:9 + 3 * n], c[4], c[5],
-            c[6], c[9 + 3 * n:10 + 4 * n])
-
-
-@entry("UniTuple(f8, 9)(f8[::1], f8[::1], f8[::1])")
+@entry("UniTuple(f8, 9)(f8[::1], f8[::1], PropulsionConstants[::1])")
 def tail_state_values(z, nu_r, constants) -> tuple[float, ...]:
     """`tail_force` for `Propulsor.constants`."""
-    return tail_force(z, nu_r, *unpack_propulsion_constants(constants)[7:11])
+    return tail_force(z, nu_r, constants[0])
 
 
-@entry("f8[::1](f8[::1], f8[::1])")
+@entry("f8[::1](f8[::1], PropulsionConstants[::1])")
 def tail_water_values(z, constants) -> np.ndarray:
     """[G (6), q (3)] of `tail_water_into` for `Propulsor.constants`."""
-    params = unpack_propulsion_constants(constants)
     out = np.empty(9)
-    tail_water_into(z, params[7], params[8], params[9], params[11], out[:6], out[6:])
+    tail_water_into(z, constants[0], out[:6], out[6:])
     return out
 
 
 @kernel
-def tail_force(z, nu_r, links, fin_chord: float, x0: float, m_v: float) -> tuple[float, ...]:
+def tail_force(z, nu_r, c) -> tuple[float, ...]:
     """(X, Y, N, tip x, tip y, tip vx, tip vy, fin angle, fin angle of attack) [N, N m, m,
-    m/s, rad] of the tail in state z for the body velocity nu_r relative to the water; link
-    lengths [m], fin chord [m], x of joint 0 [m], virtual mass m_v [kg/m]. The angle of
-    attack is that of the trailing edge's motion through the water to the fin's chord,
-    atan2(w, V.t), positive when the flow meets the fin's starboard side."""
-    n = len(links)
-    x, y, vx, vy, fin_angle = tip_kinematics(z[1:1 + n], z[1 + n:1 + 2 * n], links, fin_chord, x0)
+    m/s, rad] of the tail in state z for the body velocity nu_r relative to the water, from
+    the link lengths, fin chord, x of joint 0 and virtual mass m_v of the propulsion's
+    constants `c`. The angle of attack is that of the trailing edge's motion through the
+    water to the fin's chord, atan2(w, V.t), positive when the flow meets the fin's
+    starboard side."""
+    n = c.joints
+    x, y, vx, vy, fin_angle = tip_kinematics(z[1:1 + n], z[1 + n:1 + 2 * n], c.links[:n], c.fin_chord, c.x0)
     u, v, r = nu_r[0], nu_r[1], nu_r[5]
     tx, ty = math.cos(fin_angle), math.sin(fin_angle)
     wx, wy = u - r * y + vx, v + r * x + vy
-    fx, fy = reactive_force(m_v, (tx, ty), (wx, wy))
+    fx, fy = reactive_force(c.m_v, (tx, ty), (wx, wy))
     return fx, fy, x * fy - y * fx, x, y, vx, vy, fin_angle, math.atan2(wy * tx - wx * ty, wx * tx + wy * ty)
 
 
 @kernel
-def tail_water_into(z, links, fin_chord: float, x0: float, segment_mass, g, q) -> None:
+def tail_water_into(z, tail, g, q) -> None:
     """The water the bent, beating tail carries (Lighthill 1971, the third term of eq. 21),
     beyond the straight tail's share that the body's added mass holds
     (added_mass.appendage_added_mass), in body axes: its momentum [P_x, P_y, H_z] is
     Q = G nu + q, nu = [u, v, r] relative to the water. Per segment (the N links, then the
     fin) at its midpoint: m_j w_j a_j, w_j = a_j . nu + w_tail the velocity normal to the
-    segment, a_j = [-sin Th_j, cos Th_j, lever arm], m_j = pi/4 rho e_j^2 l_j (`segment_mass`).
+    segment, a_j = [-sin Th_j, cos Th_j, lever arm], m_j = pi/4 rho e_j^2 l_j (`segment_mass`
+    of the propulsion's constants `tail`, with its links, fin chord and x of joint 0).
     Writes G (6: Xu, Xv, Xr, Yv, Yr, Nr; symmetric, sum m_j (a_j a_j^T - b_j b_j^T) with
     b_j = [0, 1, x_j] of the straight segment) into `g` and q (3) into `q`."""
-    n = len(links)
+    n, links, fin_chord, x0, segment_mass = tail.joints, tail.links, tail.fin_chord, tail.x0, tail.segment_mass
     g[:] = 0.0
     q[:] = 0.0
     x, y, vx, vy, heading, heading_rate, straight = x0, 0.0, 0.0, 0.0, 0.0, 0.0, x0
@@ -192,34 +195,32 @@ def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: floa
     -(Q(z_end) - Q(z_start)) / h at the body velocity of the step's middle, the change of the
     water's momentum by the tail's own motion (module docstring). `constants` is
     `Propulsor.constants`."""
-    params = unpack_propulsion_constants(constants)
-    drive, tail, masses = params[:7], params[7:11], params[11]
-    links, max_rate = tail[0], drive[5]
-    n = len(links)
+    c = constants[0]
+    n = c.joints
     dt = h / substeps
     k1, k2, k3, k4, stage = np.empty(len(z)), np.empty(len(z)), np.empty(len(z)), np.empty(len(z)), np.empty(len(z))
     nu, g0, q0, g, q = np.empty(6), np.empty(6), np.empty(3), np.empty(6), np.empty(3)
-    tail_water_into(z, links, tail[1], tail[2], masses, g0, q0)
-    force, turn = tail_force(z, nu_r, *tail), turning_force(g0, q0, nu_r)
+    tail_water_into(z, c, g0, q0)
+    force, turn = tail_force(z, nu_r, c), turning_force(g0, q0, nu_r)
     total_x, total_y, total_n = 0.5 * (force[0] + turn[0]), 0.5 * (force[1] + turn[1]), 0.5 * (force[2] + turn[2])
     g[:], q[:] = g0, q0
     for k in range(substeps):
-        propulsion_derivative_into(k1, z, frequency, scale, bias, *drive)
+        propulsion_derivative_into(k1, z, frequency, scale, bias, c)
         # A tail at rest under constant commands sits at a fixed point of this autonomous
         # ODE: the RK4 stages would return z unchanged, bit for bit.
         if frequency != 0.0 or np.any(k1 != 0.0):
             rk4_stage(stage, z, k1, 0.5 * dt)
-            propulsion_derivative_into(k2, stage, frequency, scale, bias, *drive)
+            propulsion_derivative_into(k2, stage, frequency, scale, bias, c)
             rk4_stage(stage, z, k2, 0.5 * dt)
-            propulsion_derivative_into(k3, stage, frequency, scale, bias, *drive)
+            propulsion_derivative_into(k3, stage, frequency, scale, bias, c)
             rk4_stage(stage, z, k3, dt)
-            propulsion_derivative_into(k4, stage, frequency, scale, bias, *drive)
+            propulsion_derivative_into(k4, stage, frequency, scale, bias, c)
             rk4_update(z, k1, k2, k3, k4, dt)
-            clip_rate_into(z[1 + n:1 + 2 * n], max_rate)
-            tail_water_into(z, links, tail[1], tail[2], masses, g, q)
+            clip_rate_into(z[1 + n:1 + 2 * n], c.max_rate)
+            tail_water_into(z, c, g, q)
         for i in range(6):
             nu[i] = nu_r[i] + nu_r_rate[i] * ((k + 1) * dt)
-        force, turn = tail_force(z, nu, *tail), turning_force(g, q, nu)
+        force, turn = tail_force(z, nu, c), turning_force(g, q, nu)
         weight = 1.0 if k < substeps - 1 else 0.5
         total_x += weight * (force[0] + turn[0])
         total_y += weight * (force[1] + turn[1])
@@ -235,13 +236,13 @@ def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: floa
         tail_mass[i] = 0.5 * (g0[i] + g[i])
 
 
-@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, f8[::1], f8[::1])")
+@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, f8[::1], PropulsionConstants[::1])")
 def propulsion_output_values(z, nu_r, mean_force, frequency: float, tail_mass, constants) -> np.ndarray:
     """[X, Y, Z, K, M, N, theta_1..N, tip x, y, vx, vy, fin angle, gait phase in [0, 2 pi),
     mean force over the step, fin angle of attack, fin pitch lead, tip amplitude, the tail's
     extra added mass over the step (6)] of state z at the tail-beat frequency [Hz]
     (interface.PROPULSION_OUTPUTS)."""
-    out = np.empty(27 + int(constants[7]))
+    out = np.empty(27 + constants[0].joints)
     propulsion_output_values_into(out, z, nu_r, mean_force, frequency, tail_mass, constants)
     return out
 
@@ -267,10 +268,10 @@ def propulsion_output_values_into(out, z, nu_r, mean_force, frequency: float, ta
     of the pivot's lateral position (both about the centre line, by `quadrature` at the
     tail-beat frequency), wrapped to (-pi, pi]; the tip amplitude is that of the trailing
     edge's lateral position."""
-    n = int(constants[7])
-    params = unpack_propulsion_constants(constants)
-    fx, fy, fn, x, y, vx, vy, fin_angle, attack = tail_force(z, nu_r, *params[7:11])
-    _, pivot_y, _, pivot_vy, _, fin_rate = chain_point(z[1:1 + n], z[1 + n:1 + 2 * n], params[7], n - 1, params[9])
+    c = constants[0]
+    n = c.joints
+    fx, fy, fn, x, y, vx, vy, fin_angle, attack = tail_force(z, nu_r, c)
+    _, pivot_y, _, pivot_vy, _, fin_rate = chain_point(z[1:1 + n], z[1 + n:1 + 2 * n], c.links[:n], n - 1, c.x0)
     fin_rate += z[2 * n]
     out[:] = 0.0
     out[0], out[1], out[5] = fx, fy, fn
@@ -318,7 +319,7 @@ class Propulsor:
     links: np.ndarray
     m_v: float
     segment_mass: np.ndarray        # water's added mass of each link and of the fin [kg] (`tail_water_into`)
-    constants: np.ndarray = None    # packed for the kernels (pack_propulsion_constants)
+    constants: np.recarray = None   # one record for the kernels (pack_propulsion_constants)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "constants", pack_propulsion_constants(
