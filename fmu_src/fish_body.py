@@ -5,11 +5,11 @@ import dataclasses
 
 import numpy as np
 
-from robofish.body import body_model, initial_state
+from robofish.body import BODY_LOADS, body_advance, body_model, initial_state
 from robofish.integrators import substeps
-from robofish.interface import BODY_INPUTS, BODY_OUTPUTS, body_outputs, body_step
 from robofish.parameters import Fish, InitialState, Water
 from robofish_fmi import FishFmu
+from robofish_interface import BODY_INPUTS, BODY_OUTPUTS, body_outputs
 
 INPUTS = tuple(name for name, _, _ in BODY_INPUTS)       # 6 + 6 forces, then the NED current
 CURRENT_INPUTS = INPUTS[12:]
@@ -31,11 +31,12 @@ class FishBody(FishFmu):
         self.check_positive("max_substep")
         self.model = body_model(self.record(Fish), self.record(Water))
         values = np.array(dataclasses.astuple(self.record(InitialState)))
-        self.state = initial_state(values[:6], values[6:])      # advanced in place by body_step
+        self.state = initial_state(values[:6], values[6:])      # advanced in place by body_advance
         self.outputs = np.empty(len(BODY_OUTPUTS))
         self.publish(body_outputs(self.state, self.values(CURRENT_INPUTS)))
 
     def advance(self, current_time, step_size):
-        body_step(self.state, self.values(INPUTS), step_size, substeps(step_size, self.max_substep),
-                  self.model.constants, self.outputs)
+        loads = self.values(INPUTS).view(BODY_LOADS, np.recarray)          # the inputs by name
+        body_advance(self.state, loads, step_size, substeps(step_size, self.max_substep), self.model.constants,
+                     self.outputs)
         self.publish(self.outputs.tolist())

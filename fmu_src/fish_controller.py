@@ -3,9 +3,9 @@ from __future__ import annotations
 
 from robofish.body import body_model
 from robofish.controller import Controller, ControllerSettings, initial_outputs, parse_waypoints
-from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, INTEGER_PARAMETERS, STRING_PARAMETERS
 from robofish.parameters import Fish, Water
 from robofish_fmi import FishFmu
+from robofish_interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, INTEGER_PARAMETERS, STRING_PARAMETERS
 
 INPUTS = tuple(n for n, _, _ in CONTROLLER_INPUTS)  # eta, nu, frequency, undulation angle, bias, eta_ref
 

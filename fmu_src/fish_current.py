@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 
 from robofish.current import gauss_markov_step
-from robofish.interface import CURRENT_OUTPUTS, INTEGER_PARAMETERS, current_outputs
 from robofish.parameters import Current
 from robofish_fmi import FishFmu
+from robofish_interface import CURRENT_OUTPUTS, INTEGER_PARAMETERS, current_outputs
 
 
 class FishCurrent(FishFmu):

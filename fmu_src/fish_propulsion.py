@@ -6,18 +6,22 @@ import math
 import numpy as np
 
 from robofish.integrators import substeps
-from robofish.interface import PROPULSION_INPUTS, PROPULSION_OUTPUTS, propulsion_outputs, propulsion_step
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
-from robofish.propulsor import propulsor
+from robofish.propulsor import PROPULSION_COMMANDS, propulsion_advance, propulsor
 from robofish_fmi import FishFmu
+from robofish_interface import PROPULSION_INPUTS, PROPULSION_OUTPUTS, propulsion_outputs
 
 INPUTS = tuple(name for name, _, _ in PROPULSION_INPUTS)     # frequency, undulation angle, bias, nu_r
 RELATIVE = INPUTS[3:]
+STILL = np.zeros(6)        # no extrapolation on the first step
 
 
 class FishPropulsion(FishFmu):
     """Tail drive of the paper's Fig. 5: travelling-wave joint commands, position servos
-    with rate and angle limits, N-link tail kinematics and Lighthill's reactive force."""
+    with rate and angle limits, N-link tail kinematics and Lighthill's reactive force.
+    Over a step, the body velocity it is given is extrapolated from the previous step's
+    (taken `previous_step` [s] before; not on the first step): the tail's force depends on
+    it, and the body's answer to that force comes only at the next communication point."""
 
     description = ("RoboFish propulsion: servo-driven 4-link tail with caudal fin, Lighthill (1971) "
                    "elongated-body reactive force and yaw moment")
@@ -32,7 +36,7 @@ class FishPropulsion(FishFmu):
         self.check_positive("max_substep")
         self.model = propulsor(self.record(Fish), self.record(Water), self.record(Servo), self.record(Gait),
                                self.record(Thrust))
-        self.state = self.model.initial_state()      # advanced in place by propulsion_step
+        self.state = self.model.initial_state()      # advanced in place by propulsion_advance
         self.outputs = np.empty(len(PROPULSION_OUTPUTS))
         self.previous_nu_r, self.previous_step = self.values(RELATIVE), 0.0
         self.check_gait_commands()
@@ -41,8 +45,10 @@ class FishPropulsion(FishFmu):
     def advance(self, current_time, step_size):
         self.check_gait_commands()
         inputs = self.values(INPUTS)
-        propulsion_step(self.state, inputs, self.previous_nu_r, self.previous_step, step_size,
-                        substeps(step_size, self.max_substep), self.model.shape.scale_for(self.undulation_angle),
-                        self.model.constants, self.outputs)
-        self.previous_nu_r, self.previous_step = inputs[3:], step_size
+        nu_r = inputs[3:]
+        rate = (nu_r - self.previous_nu_r) / self.previous_step if self.previous_step > 0.0 else STILL
+        propulsion_advance(self.state, inputs.view(PROPULSION_COMMANDS, np.recarray), rate, step_size,
+                           substeps(step_size, self.max_substep), self.model.shape.scale_for(self.undulation_angle),
+                           self.model.constants, self.outputs)
+        self.previous_nu_r, self.previous_step = nu_r, step_size
         self.publish(self.outputs.tolist())

@@ -1,6 +1,6 @@
 """Shared FMI adapter for the four RoboFish FMUs (shipped inside each FMU).
 
-An FMU class registers the variables that `robofish.interface` lists for it, builds
+An FMU class registers the variables that `robofish_interface` lists for it, builds
 its physics from the parameter values in `setup` (called at exitInitializationMode)
 and advances in `advance`. Parameter records from `robofish.parameters` register
 themselves with their units and ranges, so an FMU cannot drift from the library.
@@ -34,8 +34,8 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from robofish.interface import COMMUNICATION_STEPS, EXTRA_PARAMETERS, GAIT_COMMAND_RANGES, RECORDS, VARIABLE_RANGES
 from robofish.parameters import flatten, unflatten
+from robofish_interface import COMMUNICATION_STEPS, EXTRA_PARAMETERS, GAIT_COMMAND_RANGES, RECORDS, VARIABLE_RANGES
 
 VERSION = "0.1.0"
 
@@ -52,7 +52,7 @@ class FishFmu(Fmi2Slave):
 
     @property
     def kind(self) -> str:
-        """Which of robofish.interface's FMUs this is: its records, steps and ranges."""
+        """Which of robofish_interface's FMUs this is: its records, steps and ranges."""
         return self.INTERFACE or type(self).__name__
 
     def __init__(self, **kwargs: Any) -> None:

@@ -18,8 +18,8 @@ import math
 
 import robofish_user_law as law
 from robofish.controller import initial_outputs
-from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 from robofish_fmi import FishFmu
+from robofish_interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 
 INPUTS = tuple(n for n, _, _ in CONTROLLER_INPUTS)
 OUTPUTS = tuple(n for n, _ in CONTROLLER_OUTPUTS)

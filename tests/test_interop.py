@@ -19,7 +19,7 @@ from orchestrator.hosts.fmu_builder import SSP_NAME
 from orchestrator.studies.interop import CASE, TRAJECTORY, crosscheck, orchestrator_run
 from orchestrator.hosts.ssp import read_wiring, write_ssp
 from orchestrator.cosim.system import fish_system
-from robofish.interface import COMMUNICATION_STEPS
+from robofish_interface import COMMUNICATION_STEPS
 
 AGREEMENT = 1e-6
 STOP, STEP = 10.0, 0.01

@@ -19,11 +19,10 @@ PROBE = r"""
 import json, math, sys
 import numpy as np
 from robofish import kernels
-from robofish.body import body_model, initial_state
+from robofish.body import BODY_LOADS, body_advance, body_model, initial_state
 from robofish.controller import Controller, ControllerSettings
-from robofish.interface import body_step, propulsion_step
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
-from robofish.propulsor import propulsor
+from robofish.propulsor import PROPULSION_COMMANDS, propulsion_advance, propulsor
 
 fish, water = Fish(), Water()
 body = body_model(fish, water)
@@ -31,13 +30,13 @@ x = initial_state(np.array([1.0, -2.0, 0.5, 0.1, -0.2, 0.7]), np.array([0.3, 0.0
 inputs = np.array([0.05, 0.01, 0.0, 0.0, 0.0, 0.002, 0.3, -0.2, 0.1, 0.01, 0.02, -0.03, 0.1, 0.3, 0.0,
                    0.02, -0.01, 0.003, 0.01, -0.002, 0.0004])
 x1, body_out = x.copy(), np.empty(19)
-body_step(x1, inputs, 0.02, 4, body.constants, body_out)
+body_advance(x1, inputs.view(BODY_LOADS, np.recarray), 0.02, 4, body.constants, body_out)
 tail = propulsor(fish, water, Servo(), Gait(), Thrust())
 z = np.array([0.4, 0.1, -0.05, 0.2, 0.1, 0.5, -0.3, 0.2, 0.1, 0.3, 0.2, 0.05, -0.1])
 p_inputs = np.array([1.0, math.radians(42.0), 0.1, 0.35, 0.02, 0.0, 0.0, 0.0, 0.1])
 z1, prop_out = z.copy(), np.empty(31)
-propulsion_step(z1, p_inputs, p_inputs[3:] * 0.9, 0.01, 0.01, 5, tail.shape.scale_for(p_inputs[1]), tail.constants,
-                prop_out)
+propulsion_advance(z1, p_inputs.view(PROPULSION_COMMANDS, np.recarray), (p_inputs[3:] - 0.9 * p_inputs[3:]) / 0.01,
+                   0.01, 5, tail.shape.scale_for(p_inputs[1]), tail.constants, prop_out)
 law = Controller(4, ControllerSettings(), body)
 out = law.step(1.0, 0.02, np.array([0.1, 0.2, 1.1, 0.05, -0.1, 0.3, 0.1, 0.0, 0.0, 0.01, 0.0, 0.02,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.2, 0.0, -3.0]))
@@ -125,7 +124,7 @@ def test_the_public_functions_take_strided_views():
     the compiled entries read only contiguous arrays, so the Python API converts."""
     sys.path.insert(0, str(FMU_SRC))
     from robofish.body import body_model, initial_state
-    from robofish.interface import body_outputs
+    from robofish_interface import body_outputs
     from robofish.parameters import Fish, Water
     x = initial_state(np.array([1.0, 2.0, 0.5, 0.1, -0.2, 0.7]), np.array([0.3, 0.05, -0.02, 0.1, -0.05, 0.2]))
     states = np.column_stack((x, 2.0 * x))

@@ -17,12 +17,11 @@ from orchestrator.cosim.plan import RunOptions
 from orchestrator.scenario.files import load_scenario
 from orchestrator.cosim.system import fish_system
 from robofish.added_mass import appendage_added_mass, plate_added_mass
-from robofish.body import body_model, initial_state
+from robofish.body import BODY_LOADS, body_advance, body_model, initial_state
 from robofish.damping import LAMINAR, drag_model, fin_plates, skin_friction, turbulent_friction
-from robofish.interface import body_step, propulsion_step
 from robofish.lighthill import finite_span_factor
 from robofish.parameters import Fish, Gait, Servo, Thrust, Water
-from robofish.propulsor import propulsor
+from robofish.propulsor import PROPULSION_COMMANDS, propulsion_advance, propulsor
 from robofish.tail import fit_links, fitted_joint_angles, first_harmonic, tail_points
 
 FISH, WATER, GAIT = Fish(), Water(), Gait()
@@ -157,11 +156,11 @@ def test_a_beating_tail_in_an_ideal_fluid_cannot_accelerate_the_fish():
     scale = model.shape.scale_for(math.radians(42.0))
     nu, previous, speeds = np.zeros(6), np.zeros(6), []
     for k in range(int(20.0 / h)):
-        propulsion_step(z, np.concatenate(([1.0, math.radians(42.0), 0.0], nu)), previous, h if k else 0.0, h, 2,
-                        scale, constants, tail_out)
+        commands = np.concatenate(([1.0, math.radians(42.0), 0.0], nu)).view(PROPULSION_COMMANDS, np.recarray)
+        propulsion_advance(z, commands, (nu - previous) / h if k else np.zeros(6), h, 2, scale, constants, tail_out)
         previous = nu
         inputs[0:6], inputs[15:21] = tail_out[16:22], tail_out[25:31]
-        body_step(x, inputs, h, 1, body.constants, body_out)
+        body_advance(x, inputs.view(BODY_LOADS, np.recarray), h, 1, body.constants, body_out)
         nu = body_out[12:18].copy()
         speeds.append(body_out[6])
     beats = np.array(speeds).reshape(20, -1).mean(axis=1)      # mean surge speed of each beat

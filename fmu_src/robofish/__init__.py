@@ -3,13 +3,13 @@ and frozen parameter records with no FMI import. docs/model.md gathers the equat
 
 Modules: parameters (records and ranges), kinematics, rigid_body, added_mass, damping,
 restoring, current, body (6-DOF ODE), servo, tail, lighthill, propulsor (propulsion
-ODE), controller (guidance and control laws), integrators (RK4 used by the FMUs),
-interface (the components' variables and output functions, shared by FMUs and the
-monolithic reference).
+ODE), controller (guidance and control laws), integrators (RK4 stages), kernels (the
+compiled hot path) and aot (its compiler). The FMUs' variables, their communication steps
+and ranges are the adapter's (fmu_src/robofish_interface.py), not the physics'.
 
 Every submodule is imported here on purpose: several FMUs in one process share the
 first `robofish` loaded, and a host may delete that FMU's extracted folder (fmpy does
 after `simulate_fmu`), so nothing may be looked up on disk after the first import.
 """
-from . import (added_mass, body, controller, current, damping, integrators, interface,  # noqa: F401
+from . import (added_mass, body, controller, current, damping, integrators, kernels,  # noqa: F401
                kinematics, lighthill, parameters, propulsor, restoring, rigid_body, servo, tail)

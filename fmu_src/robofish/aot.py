@@ -65,7 +65,7 @@ def compile_entries() -> None:
 
     import numba
 
-    from . import body, controller, interface, kinematics, propulsor  # noqa: F401  (register the entries)
+    from . import body, controller, kinematics, propulsor  # noqa: F401  (register the entries)
     _TAG = source_tag()
     cc = CC(MODULE)
     cc.output_dir = str(PACKAGE)

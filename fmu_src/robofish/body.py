@@ -171,11 +171,23 @@ def mass_inverse(constants, tail_mass) -> np.ndarray:
     return out
 
 
-@kernel
-def body_advance(x, tau, current_ned, h: float, substeps: int, constants, m_inverse) -> None:
-    """Advance the state x in place over a step h [s] at constant tau and current:
-    `substeps` RK4 steps, the quaternion normalised after each; `constants` is
-    `BodyModel.constants`, `m_inverse` the step's inverse mass matrix (`mass_inverse`)."""
+# What acts on the body over a step, read by name: the propulsion's and the controller's
+# forces [N, N m], the NED current [m/s] and the bent tail's extra added mass (6 entries
+# over [u, v, r], propulsor.tail_water_into).
+BODY_LOADS = record_type("BodyLoads", [("propulsion", "f8", (6,)), ("control", "f8", (6,)), ("current", "f8", (3,)),
+                                       ("tail_mass", "f8", (6,))])
+
+
+@entry("void(f8[::1], BodyLoads[::1], f8, i8, BodyConstants[::1], f8[::1])")
+def body_advance(x, loads, h: float, substeps: int, constants, outputs) -> None:
+    """Advance the state x in place over a step h [s] under `loads` (a BODY_LOADS record)
+    held over it: `substeps` RK4 steps with the mass matrix of the bent tail
+    (`mass_inverse`), the quaternion normalised after each; then write the state's
+    `body_output_values` into `outputs`. `constants` is `BodyModel.constants`. (In place:
+    a compiled function returning arrays costs 3 us an array to box them.)"""
+    load = loads[0]
+    tau, current_ned = load.propulsion + load.control, load.current
+    m_inverse = mass_inverse(constants, load.tail_mass)
     c = constants[0]
     k1, k2, k3, k4, stage = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),
                              np.empty(STATE_SIZE), np.empty(STATE_SIZE))
@@ -190,6 +202,7 @@ def body_advance(x, tau, current_ned, h: float, substeps: int, constants, m_inve
         body_derivative_into(k4, stage, tau, current_ned, c, m_inverse)
         rk4_update(x, k1, k2, k3, k4, dt)
         normalize_into(x)
+    body_output_values_into(outputs, x, current_ned)
 
 
 @dataclass(frozen=True)

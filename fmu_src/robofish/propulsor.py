@@ -184,7 +184,7 @@ def turning_force(g, q, nu) -> tuple[float, float, float]:
 
 
 @kernel
-def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: float, bias: float, nu_r, nu_r_rate,
+def propulsion_integrate(z, h: float, substeps: int, frequency: float, scale: float, bias: float, nu_r, nu_r_rate,
                        constants, mean, tail_mass) -> None:
     """Advance the state z in place over a step h [s] by `substeps` RK4 steps (joint
     rates clipped after each), and write into `mean` (6) the force averaged over the step
@@ -234,6 +234,25 @@ def propulsion_advance(z, h: float, substeps: int, frequency: float, scale: floa
     mean[5] = total_n / substeps - (end[2] - start[2]) / h
     for i in range(6):
         tail_mass[i] = 0.5 * (g0[i] + g[i])
+
+
+# What the propulsion is commanded over a step, read by name: the tail-beat frequency
+# [Hz], undulation angle and bias [rad], and the body's velocity relative to the water nu_r.
+PROPULSION_COMMANDS = record_type("PropulsionCommands", [
+    ("frequency", "f8"), ("undulation_angle", "f8"), ("bias", "f8"), ("nu_r", "f8", (6,))])
+
+
+@entry("void(f8[::1], PropulsionCommands[::1], f8[::1], f8, i8, f8, PropulsionConstants[::1], f8[::1])")
+def propulsion_advance(z, commands, nu_r_rate, h: float, substeps: int, scale: float, constants, outputs) -> None:
+    """Advance the state z in place over a step h [s] under `commands` (a
+    PROPULSION_COMMANDS record; nu_r changing at nu_r_rate [per s] over the step) and the
+    gait's amplitude scale (tail.GaitShape.scale_for) by `propulsion_integrate`, then write
+    `propulsion_output_values` into `outputs`. `constants` is `Propulsor.constants`."""
+    command = commands[0]
+    mean, tail_mass = np.empty(6), np.empty(6)
+    propulsion_integrate(z, h, substeps, command.frequency, scale, command.bias, command.nu_r, nu_r_rate, constants,
+                         mean, tail_mass)
+    propulsion_output_values_into(outputs, z, command.nu_r, mean, command.frequency, tail_mass, constants)
 
 
 @entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, f8[::1], PropulsionConstants[::1])")

@@ -7,7 +7,7 @@ instants. The controller is the same sampled law as in the co-simulation
 (robofish.controller.Controller at the controller's step, commands held between
 samples), and the current the same process at the current's step (the value of a
 step held over it). Physics, controller logic and output columns are those of the
-FMUs (robofish and robofish.interface), and the wiring is system.py's (`wiring`): the
+FMUs (robofish and robofish_interface), and the wiring is system.py's (`wiring`): the
 connections between body and propulsion are solved inside the ODE, every other one
 passes the source's sampled output to its target by name: nothing is written twice.
 
@@ -27,7 +27,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from robofish import interface
+import robofish_interface as interface
 from robofish.body import body_model, initial_state, mass_inverse, normalize, relative_velocity
 from robofish.controller import Controller, ControllerSettings, initial_outputs, parse_waypoints
 from robofish.current import gauss_markov_step
@@ -64,7 +64,7 @@ class Variable:
 
 
 def interface_variables(kind: str) -> dict[str, Variable]:
-    """The variables of component `kind`, from robofish.interface, with the ranges its
+    """The variables of component `kind`, from robofish_interface, with the ranges its
     FMU's model description has (as its FMU declares them)."""
     rows = []
     for cls in interface.RECORDS[kind]:
@@ -81,7 +81,7 @@ def interface_variables(kind: str) -> dict[str, Variable]:
 
 def resolve_without_fmus(system: System, parameters: dict) -> tuple[dict, dict[str, dict[str, float]]]:
     """(instances with their interface variables, instance -> {variable: SI value}): the
-    master's parameter resolution and range checks, with robofish.interface for the
+    master's parameter resolution and range checks, with robofish_interface for the
     FMUs, then the rules the FMUs check at initialisation (`check_records`)."""
     instances = {name: SimpleNamespace(name=name, variables=interface_variables(kind))
                  for name, kind in system.kinds().items()}

@@ -2,7 +2,7 @@
 connections between them. This is the only place where the wiring is written.
 
 Default communication steps (the paper's multi-rate structure) are the FMUs' own
-(`robofish.interface.COMMUNICATION_STEPS`): current 0.1 s, controller 0.02 s, tail and
+(`robofish_interface.COMMUNICATION_STEPS`): current 0.1 s, controller 0.02 s, tail and
 body 0.01 s; inside, the servos take
 2 ms RK4 sub-steps and the body 5 ms ones: coarser sub-steps (5 ms servo, 10 ms body)
 keep the forward run's error but move a zig-zag reversal by a controller sample at
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from robofish.interface import COMMUNICATION_STEPS, ETA, FORCES, NU, TAIL_MASS
+from robofish_interface import COMMUNICATION_STEPS, ETA, FORCES, NU, TAIL_MASS
 
 SNAME_ETA = tuple(n for n, _, _ in ETA)         # x, y, z, phi, theta, psi (the FMUs' variable tables)
 SNAME_NU = tuple(n for n, _, _ in NU)           # u, v, w, p, q, r

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robofish.interface import VARIABLE_RANGES
+from robofish_interface import VARIABLE_RANGES
 from robofish.parameters import Current, Fish, flatten, unflatten
 
 from ..figures import fishdraw

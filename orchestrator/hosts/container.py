@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from robofish.interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
+from robofish_interface import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 
 from ..cosim.system import SNAME_ETA, SNAME_NU, SNAME_TAU, System
 

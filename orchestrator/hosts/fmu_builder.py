@@ -54,7 +54,7 @@ class BuiltFmu:
 def source_hash(source: Path = FMU_SRC) -> str:
     """sha256 of every file the FMUs are built from (scripts and project files in `source`)."""
     digest = hashlib.sha256()
-    files = [source / s for s in SCRIPTS.values()] + [source / "robofish_fmi.py"]
+    files = [source / s for s in SCRIPTS.values()] + [source / f"{m}.py" for m in ADAPTERS]
     files += sorted((source / "robofish").rglob("*.py"))
     for path in files:
         digest.update(path.relative_to(source).as_posix().encode())
@@ -69,9 +69,9 @@ def source_hash(source: Path = FMU_SRC) -> str:
 def parameter_ranges(kind: str) -> dict[str, tuple[float | None, float | None]]:
     """(lowest, highest) of each variable of FMU `kind` that has a range, None where
     open-ended: the parameters from their records' ranges (robofish.parameters), the
-    others from robofish.interface.VARIABLE_RANGES. FMI's min and max are inclusive: an
+    others from robofish_interface.VARIABLE_RANGES. FMI's min and max are inclusive: an
     open bound (a length > 0) is written as the bound, and the FMU refuses the bound itself."""
-    from robofish.interface import RECORDS, VARIABLE_RANGES
+    from robofish_interface import RECORDS, VARIABLE_RANGES
     from robofish.parameters import flatten
     ranges = {name: (meta["lo"], meta["hi"]) for cls in RECORDS[kind] for name, _, meta in flatten(cls())}
     return {**ranges, **VARIABLE_RANGES[kind]}
@@ -201,14 +201,15 @@ def _write_container(out_dir: Path) -> None:
     shutil.rmtree(out_dir / CONTAINER_NAME.replace(".fmu", ".dir"), ignore_errors=True)
 
 
-IMPORTS = re.compile(r"^(\s*)(from|import) (robofish_fmi|robofish_user_law|robofish)\b", re.MULTILINE)
+ADAPTERS = ("robofish_fmi", "robofish_interface")      # the FMUs' modules beside the physics package
+IMPORTS = re.compile(r"^(\s*)(from|import) (robofish_fmi|robofish_interface|robofish_user_law|robofish)\b", re.MULTILINE)
 USER_SCRIPT = "user_controller.py"       # the FMU script around a user's controller class
 USER_MODULE = "robofish_user_law"        # the name it imports the class's module by
 
 
 def _stage(source: Path, script: str, digest: str, folder: Path) -> tuple[Path, list[Path]]:
     """(script, project files) of one FMU with their modules named for this build: the
-    script fish_x_<tag>.py, the packages robofish_<tag> and robofish_fmi_<tag>, tag = the
+    script fish_x_<tag>.py, the package robofish_<tag> and the ADAPTERS <name>_<tag>, tag = the
     source hash's first 12 digits, their imports renamed to match. Two builds loaded in one
     process (two versions of the FMUs, or FMUs and a host that imports robofish itself)
     then never share a module: Python keeps one module per name, and pythonfmu loads each
@@ -217,11 +218,12 @@ def _stage(source: Path, script: str, digest: str, folder: Path) -> tuple[Path, 
     folder.mkdir(parents=True)
     staged = folder / f"{Path(script).stem}_{tag}.py"
     staged.write_text(_renamed((source / script).read_text(), tag))
-    adapter = folder / f"robofish_fmi_{tag}.py"
-    adapter.write_text(_renamed((source / "robofish_fmi.py").read_text(), tag))
+    adapters = [folder / f"{name}_{tag}.py" for name in ADAPTERS]
+    for name, adapter in zip(ADAPTERS, adapters):
+        adapter.write_text(_renamed((source / f"{name}.py").read_text(), tag))
     package = folder / f"robofish_{tag}"
     shutil.copytree(source / "robofish", package, ignore=shutil.ignore_patterns("__pycache__"))
-    return staged, [package, adapter]
+    return staged, [package, *adapters]
 
 
 def build_controller(law: Path, out_dir: Path = DEFAULT_BUILD_DIR, name: str | None = None) -> BuiltFmu:
@@ -261,7 +263,7 @@ def build_controller(law: Path, out_dir: Path = DEFAULT_BUILD_DIR, name: str | N
         user_module.write_text(_renamed(text, digest[:12]))
         made = FmuBuilder.build_FMU(staged_script, dest=tmp, project_files=[*staged_files, user_module],
                                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        from robofish.interface import GAIT_COMMAND_RANGES     # the inputs' ranges; the class's parameters its own
+        from robofish_interface import GAIT_COMMAND_RANGES     # the inputs' ranges; the class's parameters its own
         _rewrite(Path(made), digest, "FishController", name, dict(GAIT_COMMAND_RANGES))
         shutil.move(str(made), target)
     problems = validation_problems(target)
@@ -273,7 +275,7 @@ def build_controller(law: Path, out_dir: Path = DEFAULT_BUILD_DIR, name: str | N
 
 
 def _renamed(text: str, tag: str) -> str:
-    """A module's source with its imports of robofish, robofish_fmi and the user's law
+    """A module's source with its imports of robofish, the ADAPTERS and the user's law
     renamed to the build's (`_stage`)."""
     return IMPORTS.sub(lambda m: f"{m.group(1)}{m.group(2)} {m.group(3)}_{tag}", text)
 

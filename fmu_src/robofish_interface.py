@@ -1,9 +1,12 @@
-"""The components' interfaces without FMI: variable names, start values, descriptions
-with units, the parameter records of each component, and the functions that compute
-each component's outputs. The FMU scripts register exactly these variables, and the
-monolithic reference solution fills the same result columns with the same functions.
-`body_step` and `propulsion_step` are the FMUs' whole steps from their input vectors,
-one compiled call each, in place.
+"""The FMUs' interfaces, outside the physics: variable names, start values,
+descriptions with units, the parameter records of each FMU, its communication step and
+ranges, and the functions that compute each FMU's outputs as a list in its order. The
+FMU scripts (fish_*.py) register exactly these variables, and the monolithic reference
+solution fills the same result columns with the same functions. An FMU's input vector,
+in the order of its table, is viewed as the record its physics step reads by name
+(BODY_INPUTS as body.BODY_LOADS, PROPULSION_INPUTS as propulsor.PROPULSION_COMMANDS,
+CONTROLLER_INPUTS as controller.CONTROLLER_INPUTS; `fills` checks the order here).
+No pythonfmu: the orchestrator imports it too.
 """
 from __future__ import annotations
 
@@ -11,13 +14,13 @@ import math
 
 import numpy as np
 
-from .body import body_advance, body_output_values, body_output_values_into, mass_inverse
-from .controller import CONTROLLER_INPUTS as CONTROLLER_INPUTS_RECORD, MODES, OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE
-from .controller import ControllerSettings
-from .current import current_velocity
-from .kernels import array, entry
-from .parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
-from .propulsor import Propulsor, propulsion_advance, propulsion_output_values, propulsion_output_values_into
+from robofish.body import BODY_LOADS, body_output_values
+from robofish.controller import CONTROLLER_INPUTS as CONTROLLER_INPUTS_RECORD, MODES
+from robofish.controller import OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE, ControllerSettings
+from robofish.current import current_velocity
+from robofish.kernels import array
+from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
+from robofish.propulsor import PROPULSION_COMMANDS, Propulsor, propulsion_output_values
 
 # SNAME names (paper Table I): (name, description, unit)
 FORCES = [("X", "surge force", "N"), ("Y", "sway force", "N"), ("Z", "heave force", "N"),
@@ -120,12 +123,31 @@ CONTROLLER_OUTPUTS = ([("tail_frequency", "tail-beat frequency to the propulsion
                          ("path_reached", "path: waypoints reached within the acceptance radius so far [1]"),
                          ("path_waypoints", "path: number of waypoints of the path [1]")])
 assert len(CONTROLLER_OUTPUTS) == CONTROLLER_OUTPUT_SIZE, "controller.control_step writes these outputs"
-assert [n for n, _, _ in CONTROLLER_INPUTS][12:15] == list(CONTROLLER_INPUTS_RECORD.names[2:5]) and \
-    CONTROLLER_INPUTS_RECORD.itemsize == 8 * len(CONTROLLER_INPUTS), "controller.Controller.step reads them by name"
+
 CURRENT_OUTPUTS = [("current_north", "current velocity, north [m/s]"),
                    ("current_east", "current velocity, east [m/s]"),
                    ("current_down", "current velocity, down [m/s]"),
                    ("current_speed_now", "current speed at this instant [m/s]")]
+
+
+def fills(record: np.dtype, inputs: list[tuple[str, float, str]], prefixes: dict[str, str]) -> bool:
+    """True if the `inputs` table, in order, fills the fields of `record` (float64 each): a
+    field takes as many inputs as it holds numbers, named `prefixes[field]` + anything, or
+    the field's own name for one number."""
+    names, start = [name for name, _, _ in inputs], 0
+    for field in record.names:
+        count = max(1, record[field].shape[0] if record[field].shape else 1)
+        taken, start = names[start:start + count], start + count
+        if not all(n == field if field not in prefixes else n.startswith(prefixes[field]) for n in taken):
+            return False
+    return start == len(names) and record.itemsize == 8 * len(names)
+
+
+assert fills(BODY_LOADS, BODY_INPUTS, {"propulsion": "prop_", "control": "ctrl_", "current": "current_",
+                                       "tail_mass": "tail_mass_"}), "body.advance_body reads them by name"
+assert fills(PROPULSION_COMMANDS, PROPULSION_INPUTS, {"nu_r": ""}), "propulsor.advance_propulsion reads them"
+assert fills(CONTROLLER_INPUTS_RECORD, CONTROLLER_INPUTS, {"eta": "", "nu": "", "eta_ref": ""}), \
+    "controller.Controller.step reads them by name"
 
 
 def body_outputs(x: np.ndarray, current_ned: np.ndarray) -> list[float]:
@@ -140,33 +162,6 @@ def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, freque
     tail_mass = model.water(z)[0]
     return propulsion_output_values(array(z), array(nu_r), array(model.tail_state(z, nu_r).force), float(frequency),
                                     tail_mass, model.constants).tolist()
-
-
-@entry("void(f8[::1], f8[::1], f8, i8, BodyConstants[::1], f8[::1])")
-def body_step(x, inputs, h: float, substeps: int, constants, outputs) -> None:
-    """Advance the body state x in place over a step h [s] and write its BODY_OUTPUTS into
-    `outputs`, for the BODY_INPUTS vector `inputs` (forces of the propulsion and of the
-    controller, NED current, the tail's extra added mass) held over the step; `constants` is
-    body.BodyModel.constants. (In place: a compiled function returning arrays costs 3 us an
-    array to box them.)"""
-    current = inputs[12:15]
-    body_advance(x, inputs[0:6] + inputs[6:12], current, h, substeps, constants, mass_inverse(constants, inputs[15:21]))
-    body_output_values_into(outputs, x, current)
-
-
-@entry("void(f8[::1], f8[::1], f8[::1], f8, f8, i8, f8, PropulsionConstants[::1], f8[::1])")
-def propulsion_step(z, inputs, previous_nu_r, previous_step: float, h: float, substeps: int, scale: float,
-                    constants, outputs) -> None:
-    """Advance the propulsion state z in place over a step h [s] and write its
-    PROPULSION_OUTPUTS into `outputs`, for the PROPULSION_INPUTS vector `inputs` and the
-    gait's amplitude scale (tail.GaitShape.scale_for); the body velocity is extrapolated
-    over the step from the last step's, `previous_nu_r`, taken `previous_step` [s] before
-    (0: not extrapolated). `constants` is Propulsor.constants."""
-    nu_r = inputs[3:9]
-    rate = (nu_r - previous_nu_r) / previous_step if previous_step > 0.0 else np.zeros(6)
-    mean, tail_mass = np.empty(6), np.empty(6)
-    propulsion_advance(z, h, substeps, inputs[0], scale, inputs[2], nu_r, rate, constants, mean, tail_mass)
-    propulsion_output_values_into(outputs, z, nu_r, mean, inputs[0], tail_mass, constants)
 
 
 def current_outputs(settings: Current, speed_now: float) -> list[float]:
