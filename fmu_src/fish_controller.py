@@ -33,4 +33,4 @@ class FishController(FishFmu):
         self.publish(initial_outputs(self.frequency, self.undulation_angle, self.psi, self.law.waypoints))
 
     def advance(self, current_time, step_size):
-        self.publish(self.law.step(current_time, step_size, self.values(INPUTS)).tolist())
+        self.publish(self.law.step(current_time, step_size, self.values(INPUTS)))

@@ -18,7 +18,6 @@ from robofish.body import BODY_LOADS, body_output_values
 from robofish.controller import CONTROLLER_INPUTS as CONTROLLER_INPUTS_RECORD, MODES
 from robofish.controller import OUTPUT_SIZE as CONTROLLER_OUTPUT_SIZE, ControllerSettings
 from robofish.current import current_velocity
-from robofish.kernels import array
 from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust, Water
 from robofish.propulsor import PROPULSION_COMMANDS, Propulsor, propulsion_output_values
 
@@ -55,7 +54,7 @@ GAIT_COMMAND_RANGES = {"frequency": (0.0, 10.0), "undulation_angle": (0.0, math.
 VARIABLE_RANGES = {
     "FishBody": {"max_substep": POSITIVE_STEP},
     "FishPropulsion": {"max_substep": POSITIVE_STEP, **GAIT_COMMAND_RANGES},
-    "FishController": {"mode": (min(MODES), max(MODES)), **GAIT_COMMAND_RANGES},
+    "FishController": {"mode": (int(min(MODES)), int(max(MODES))), **GAIT_COMMAND_RANGES},
     "FishCurrent": {"gm_seed": (0, 2**31 - 1)}}
 MODE_DESCRIPTION = "control mode: 0 open loop, 1 turn, 2 zig-zag, 3 heading hold, 4 track, 5 path [1]"
 WAYPOINTS_DESCRIPTION = ("the path of mode 5: waypoints separated by ';', each 'north,east,depth,speed', depth "
@@ -152,7 +151,7 @@ assert fills(CONTROLLER_INPUTS_RECORD, CONTROLLER_INPUTS, {"eta": "", "nu": "", 
 
 def body_outputs(x: np.ndarray, current_ned: np.ndarray) -> list[float]:
     """BODY_OUTPUTS of body state x in a current [SI]."""
-    return body_output_values(array(x), array(current_ned)).tolist()
+    return body_output_values(x, current_ned).tolist()
 
 
 def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, frequency: float) -> list[float]:
@@ -160,8 +159,8 @@ def propulsion_outputs(model: Propulsor, z: np.ndarray, nu_r: np.ndarray, freque
     at the tail-beat frequency [Hz], at an instant (the step means are the instantaneous
     trailing-edge force and the tail's added mass in state z)."""
     tail_mass = model.water(z)[0]
-    return propulsion_output_values(array(z), array(nu_r), array(model.tail_state(z, nu_r).force), float(frequency),
-                                    tail_mass, model.constants).tolist()
+    return propulsion_output_values(z, nu_r, model.tail_state(z, nu_r).force, frequency, tail_mass,
+                                    model.constants).tolist()
 
 
 def current_outputs(settings: Current, speed_now: float) -> list[float]:

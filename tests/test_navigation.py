@@ -33,7 +33,7 @@ def sample(controller: Controller, t: float, x: float, y: float, psi: float = 0.
     inputs = np.zeros(21)
     inputs[[0, 1, 5, 6, 7]] = x, y, psi, u, v
     inputs[12:14] = 1.0, math.radians(42.0)
-    return controller.step(t, DT, inputs).copy()
+    return np.array(controller.step(t, DT, inputs))
 
 
 FREQUENCY, BIAS, CROSS_TRACK, TARGET, REACHED, TOTAL = 0, 2, 16, 17, 18, 19

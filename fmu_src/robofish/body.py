@@ -111,7 +111,7 @@ def pack_body_constants(mass: float, inertia, m_added, m_inverse, weight: float,
                   heave_x=drag.heave_x, heave_cda=drag.heave_cda, lift=drag.lift)
 
 
-@kernel
+@entry("void(f8[::1])")
 def normalize_into(x: np.ndarray) -> None:
     """Project the state's quaternion back to unit length, in place."""
     norm = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6])
@@ -119,17 +119,11 @@ def normalize_into(x: np.ndarray) -> None:
         x[i] /= norm
 
 
-@entry("f8[::1](f8[::1])")
-def normalized(x: np.ndarray) -> np.ndarray:
+def normalize(x: np.ndarray) -> np.ndarray:
     """A copy of the state with its quaternion projected back to unit length."""
-    x = x.copy()
+    x = np.array(x, dtype=np.float64)
     normalize_into(x)
     return x
-
-
-def normalize(x: np.ndarray) -> np.ndarray:
-    """The state with its quaternion projected back to unit length."""
-    return normalized(array(x))
 
 
 @kernel
@@ -255,16 +249,15 @@ def initial_state(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return np.concatenate((eta[:3], quaternion_from_euler(*eta[3:]), nu))
 
 
-@entry("f8[::1](f8[::1], f8[::1])")
 def body_output_values(x, current_ned) -> np.ndarray:
     """[n, e, d, phi, theta, psi, nu, nu_r, speed over ground] [m, rad, m/s, rad/s] of body
-    state x in a NED current (interface.BODY_OUTPUTS)."""
+    state x in a NED current (the order of the FMU's outputs, robofish_interface.BODY_OUTPUTS)."""
     out = np.empty(19)
-    body_output_values_into(out, x, current_ned)
+    body_output_values_into(out, array(x), array(current_ned))
     return out
 
 
-@kernel
+@entry("void(f8[::1], f8[::1], f8[::1])")
 def body_output_values_into(out, x, current_ned) -> None:
     """`body_output_values` written into `out` (19)."""
     rot = rotation_entries(x[3], x[4], x[5], x[6])

@@ -45,6 +45,7 @@ Angles in rad, yaw error wrapped to [-pi, pi); yaw is unwrapped internally.
 """
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
@@ -57,7 +58,20 @@ from .parameters import Checked, spec
 from .restoring import restoring_force
 
 MAX_HEADING_WINDOW = 10.0     # s: the longest yaw average (a 0.1 Hz tail beat)
-MODES = {0: "open loop", 1: "turn", 2: "zig-zag", 3: "heading hold", 4: "track", 5: "path"}
+
+
+class Mode(enum.IntEnum):
+    """The control modes of the module docstring: the FMU's Integer parameter `mode`."""
+    OPEN_LOOP = 0
+    TURN = 1
+    ZIGZAG = 2
+    HEADING_HOLD = 3
+    TRACK = 4
+    PATH = 5
+
+
+MODES = {Mode.OPEN_LOOP: "open loop", Mode.TURN: "turn", Mode.ZIGZAG: "zig-zag", Mode.HEADING_HOLD: "heading hold",
+         Mode.TRACK: "track", Mode.PATH: "path"}
 WAYPOINT_FIELDS = ("north", "east", "depth", "speed")     # a waypoint's numbers [m, m, m, m/s]
 WAYPOINT_SIZE = len(WAYPOINT_FIELDS)                       # numbers a waypoint in the flattened path
 
@@ -138,13 +152,13 @@ class Controller:
                  waypoints: np.ndarray | None = None) -> None:
         """`waypoints`: rows of WAYPOINT_FIELDS [SI], NaN where not given (mode 5)."""
         if mode not in MODES:
-            raise ValueError(f"parameter mode must be one of {sorted(MODES)} "
-                             f"({', '.join(f'{k} {v}' for k, v in MODES.items())}), got {mode}")
+            raise ValueError(f"parameter mode must be one of {[int(m) for m in MODES]} "
+                             f"({', '.join(f'{int(k)} {v}' for k, v in MODES.items())}), got {mode}")
         path = np.zeros((0, WAYPOINT_SIZE)) if waypoints is None else np.asarray(waypoints, dtype=float)
-        if mode == 5 and not len(path):
+        if mode == Mode.PATH and not len(path):
             raise ValueError("parameter waypoints must list at least one waypoint in mode 5 (path)")
         self.mode = mode
-        self.path = np.ascontiguousarray(path.ravel() if mode == 5 else np.zeros(0))   # only mode 5 follows one
+        self.path = np.ascontiguousarray(path.ravel() if mode == Mode.PATH else np.zeros(0))   # only the path mode follows one
         s = settings
         w = np.repeat([s.track_bandwidth, s.track_attitude_bandwidth], 3)
         kp, kd, ki = 3.0 * model.m_total * w * w, 3.0 * model.m_total * w, model.m_total * w ** 3
@@ -167,17 +181,17 @@ class Controller:
         """The tracking integral Ki int e [N, N m]."""
         return self.state[INTEGRAL].copy()
 
-    def step(self, t: float, dt: float, inputs: np.ndarray) -> np.ndarray:
-        """CONTROLLER_OUTPUTS at time t [s] for a sample period dt [s] from the
-        inputs vector (eta, nu, frequency, undulation angle, bias, eta_ref: CONTROLLER_INPUTS),
-        in the array `outputs` (overwritten by the next step)."""
+    def step(self, t: float, dt: float, inputs: np.ndarray) -> list[float]:
+        """The outputs (OUTPUT_SIZE, in the order of the FMU's CONTROLLER_OUTPUTS) at time t
+        [s] for a sample period dt [s] from the inputs vector (eta, nu, frequency,
+        undulation angle, bias, eta_ref: CONTROLLER_INPUTS), as a new list."""
         measured = array(inputs).view(CONTROLLER_INPUTS, np.recarray)
-        if self.mode == 4:
+        if self.mode == Mode.TRACK:
             check_euler_attitude(float(measured.eta[0, 4]))
         if self.state[RING_COUNT] >= self.ring.size:        # no room for the sample this step adds
             self.ring = _regrown(self.ring, self.state, 2 * self.ring.size)
         control_step(self.state, self.ring, self.path, measured, t, dt, self.constants, self.outputs)
-        return self.outputs
+        return self.outputs.tolist()
 
 
 def initial_outputs(frequency: float, undulation_angle: float, psi: float, waypoints: int = 0) -> list[float]:
@@ -303,7 +317,7 @@ def control_step(state, ring, path, inputs, t: float, dt: float, constants, out)
     mode = c.mode
     first = state[RING_COUNT] == 0.0
     frequency, undulation_angle, bias = m.frequency, m.undulation_angle, m.bias
-    beat = state[COMMANDED] if mode == 5 and not first else frequency     # the tail's own beat in mode 5
+    beat = state[COMMANDED] if mode == Mode.PATH and not first else frequency     # the tail's own beat
     yaw = tail_beat_heading(state, ring, m.eta[5], beat, dt)
     error = tracking_error(m.eta_ref, m.eta)
     tau = np.zeros(6)
@@ -311,21 +325,21 @@ def control_step(state, ring, path, inputs, t: float, dt: float, constants, out)
     active = t >= c.maneuver_start_time - 1e-9
     if active and state[STARTED] == 0.0:
         state[STARTED], state[YAW_START] = 1.0, yaw
-    if mode == 1 and active:
+    if mode == Mode.TURN and active:
         bias = c.turn_bias
-    elif mode == 2 and active:
+    elif mode == Mode.ZIGZAG and active:
         change = yaw - state[YAW_START]
         if state[SIGN] > 0 and change >= c.zigzag_threshold:
             state[SIGN] = -1.0
         elif state[SIGN] < 0 and change <= -c.zigzag_threshold:
             state[SIGN] = 1.0
         bias = state[SIGN] * c.zigzag_bias
-    elif mode == 3:
+    elif mode == Mode.HEADING_HOLD:
         bias = heading_bias(state, wrap_angle(m.eta_ref[5] - yaw), yaw, first, dt, c)
-    elif mode == 4:
+    elif mode == Mode.TRACK:
         tau, integral = track_force(m.eta, m.nu, error, state[10:16], dt, c)
         state[10:16] = integral                      # state[INTEGRAL] (numba takes no slice constants)
-    elif mode == 5:
+    elif mode == Mode.PATH:
         frequency, bias, cross_track = path_guidance(state, path, m, c, beat, yaw, first, dt, frequency, bias)
     state[PREVIOUS], state[COMMANDED] = yaw, frequency
     out[0], out[1], out[2] = frequency, undulation_angle, bias
@@ -333,7 +347,7 @@ def control_step(state, ring, path, inputs, t: float, dt: float, constants, out)
     out[9:15] = error
     out[15] = yaw
     out[16] = cross_track
-    out[17] = state[TARGET] + 1.0 if mode == 5 else 0.0
+    out[17] = state[TARGET] + 1.0 if mode == Mode.PATH else 0.0
     out[18] = state[REACHED]
     out[19] = path.size // WAYPOINT_SIZE
 

@@ -93,26 +93,12 @@ def pack_propulsion_constants(shape: GaitShape, servo: Servo, transition_rate: f
                   segment_mass=segment_mass)
 
 
-@entry("UniTuple(f8, 9)(f8[::1], f8[::1], PropulsionConstants[::1])")
-def tail_state_values(z, nu_r, constants) -> tuple[float, ...]:
-    """`tail_force` for `Propulsor.constants`."""
-    return tail_force(z, nu_r, constants[0])
-
-
-@entry("f8[::1](f8[::1], PropulsionConstants[::1])")
-def tail_water_values(z, constants) -> np.ndarray:
-    """[G (6), q (3)] of `tail_water_into` for `Propulsor.constants`."""
-    out = np.empty(9)
-    tail_water_into(z, constants[0], out[:6], out[6:])
-    return out
-
-
-@kernel
+@entry("UniTuple(f8, 9)(f8[::1], f8[::1], PropulsionConstants)")
 def tail_force(z, nu_r, c) -> tuple[float, ...]:
     """(X, Y, N, tip x, tip y, tip vx, tip vy, fin angle, fin angle of attack) [N, N m, m,
     m/s, rad] of the tail in state z for the body velocity nu_r relative to the water, from
     the link lengths, fin chord, x of joint 0 and virtual mass m_v of the propulsion's
-    constants `c`. The angle of attack is that of the trailing edge's motion through the
+    constants `c` (one PROPULSION_CONSTANTS record). The angle of attack is that of the trailing edge's motion through the
     water to the fin's chord, atan2(w, V.t), positive when the flow meets the fin's
     starboard side."""
     n = c.joints
@@ -124,7 +110,7 @@ def tail_force(z, nu_r, c) -> tuple[float, ...]:
     return fx, fy, x * fy - y * fx, x, y, vx, vy, fin_angle, math.atan2(wy * tx - wx * ty, wx * tx + wy * ty)
 
 
-@kernel
+@entry("void(f8[::1], PropulsionConstants, f8[::1], f8[::1])")
 def tail_water_into(z, tail, g, q) -> None:
     """The water the bent, beating tail carries (Lighthill 1971, the third term of eq. 21),
     beyond the straight tail's share that the body's added mass holds
@@ -255,14 +241,14 @@ def propulsion_advance(z, commands, nu_r_rate, h: float, substeps: int, scale: f
     propulsion_output_values_into(outputs, z, command.nu_r, mean, command.frequency, tail_mass, constants)
 
 
-@entry("f8[::1](f8[::1], f8[::1], f8[::1], f8, f8[::1], PropulsionConstants[::1])")
 def propulsion_output_values(z, nu_r, mean_force, frequency: float, tail_mass, constants) -> np.ndarray:
     """[X, Y, Z, K, M, N, theta_1..N, tip x, y, vx, vy, fin angle, gait phase in [0, 2 pi),
     mean force over the step, fin angle of attack, fin pitch lead, tip amplitude, the tail's
     extra added mass over the step (6)] of state z at the tail-beat frequency [Hz]
-    (interface.PROPULSION_OUTPUTS)."""
-    out = np.empty(27 + constants[0].joints)
-    propulsion_output_values_into(out, z, nu_r, mean_force, frequency, tail_mass, constants)
+    (the order of the FMU's outputs, robofish_interface.PROPULSION_OUTPUTS)."""
+    out = np.empty(27 + int(constants.joints[0]))
+    propulsion_output_values_into(out, array(z), array(nu_r), array(mean_force), float(frequency), array(tail_mass),
+                                  constants)
     return out
 
 
@@ -279,7 +265,7 @@ def quadrature(signal: float, rate: float, omega: float) -> tuple[float, float]:
     return math.hypot(signal, rate / omega), math.atan2(signal, rate / omega)
 
 
-@kernel
+@entry("void(f8[::1], f8[::1], f8[::1], f8[::1], f8, f8[::1], PropulsionConstants[::1])")
 def propulsion_output_values_into(out, z, nu_r, mean_force, frequency: float, tail_mass, constants) -> None:
     """`propulsion_output_values` written into `out` (27 + joints). The fin, rigid on the last
     link, is a heaving and pitching foil pivoted at the last joint (Triantafyllou, Techet &
@@ -366,8 +352,9 @@ class Propulsor:
     def water(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(G (6: Xu, Xv, Xr, Yv, Yr, Nr) [kg, kg m, kg m2], q (3) [N s, N m s]) of the
         tail's water in state z (`tail_water_into`)."""
-        values = tail_water_values(array(z), self.constants)
-        return values[:6], values[6:]
+        g, q = np.empty(6), np.empty(3)
+        tail_water_into(array(z), self.constants[0], g, q)
+        return g, q
 
     def momentum(self, z: np.ndarray, nu_r: np.ndarray) -> np.ndarray:
         """Q = [P_x, P_y, H_z] [N s, N m s] of the tail's water for state z, body velocity nu_r."""
@@ -375,7 +362,7 @@ class Propulsor:
 
     def tail_state(self, z: np.ndarray, nu_r: np.ndarray) -> TailState:
         """Force and tail motion for state z and body velocity relative to the water."""
-        fx, fy, fn, x, y, vx, vy, fin_angle, attack = tail_state_values(array(z), array(nu_r), self.constants)
+        fx, fy, fn, x, y, vx, vy, fin_angle, attack = tail_force(array(z), array(nu_r), self.constants[0])
         return TailState(np.array([fx, fy, 0.0, 0.0, 0.0, fn]), (x, y), (vx, vy), fin_angle, attack)
 
 

@@ -288,7 +288,7 @@ class Reference:
         self._body_outputs(self.state)                  # what the controller reads (body -> controller)
         sources = {variable: self.outputs[origin][index] for variable, origin, index in self.links.sampled[name]}
         inputs = [sources[n] if n in sources else command(n) for n, _, _ in interface.CONTROLLER_INPUTS]
-        self.outputs[name] = self.models.law.step(t, step, np.array(inputs)).tolist()
+        self.outputs[name] = self.models.law.step(t, step, np.array(inputs))
         self._take(name)
         self._hold()
 
