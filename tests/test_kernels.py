@@ -133,3 +133,21 @@ def test_the_public_functions_take_strided_views():
     model = body_model(Fish(), Water())
     np.testing.assert_array_equal(model.derivative(states[:, 0], np.zeros(6), current[:, 0]),
                                   model.derivative(x.copy(), np.zeros(6), np.array([0.1, 0.3, 0.0])))
+
+
+def test_a_record_refuses_more_values_than_its_field_holds():
+    """The records hold a fixed number of drag stations, joints and fins: a fish with more is
+    refused naming the field, not cut short."""
+    sys.path.insert(0, str(FMU_SRC))
+    from robofish.body import BODY_CONSTANTS, MAX_STATIONS
+    from robofish.kernels import record
+    from robofish.parameters import Fish, Gait, Servo, Thrust, Water
+    from robofish.propulsor import propulsor
+    filled = record(BODY_CONSTANTS, sway_x=np.arange(3.0), sway=3, mass=2.5)
+    assert filled.mass[0] == 2.5 and filled.sway[0] == 3
+    np.testing.assert_array_equal(filled.sway_x[0][:4], [0.0, 1.0, 2.0, 0.0])
+    with pytest.raises(ValueError, match=f"sway_x: {MAX_STATIONS + 1} values, room for {MAX_STATIONS}"):
+        record(BODY_CONSTANTS, sway_x=np.zeros(MAX_STATIONS + 1))
+    many = Fish(link_lengths=(0.01,) * 20, link_heights=(0.01,) * 20, link_masses=(0.001,) * 20)
+    with pytest.raises(ValueError, match="amplitudes: 20 values, room for 16"):
+        propulsor(many, Water(), Servo(), Gait(), Thrust())

@@ -28,6 +28,7 @@ import hashlib
 import importlib.machinery
 import importlib.util
 import os
+import warnings
 from pathlib import Path
 from typing import Callable, TypeVar
 
@@ -38,8 +39,9 @@ PACKAGE = Path(__file__).parent
 ENTRIES: dict[str, tuple[Callable, str]] = {}   # name -> (Python function, numba signature)
 RECORD_TYPES: dict[str, np.dtype] = {}          # name -> dtype of a record the signatures name (`record_type`)
 REQUESTED = os.environ.get("ROBOFISH_KERNELS", "compiled").strip().lower()
-if REQUESTED not in ("compiled", "python", "numba"):
-    raise ValueError(f"ROBOFISH_KERNELS must be compiled or python, got {REQUESTED!r}")
+if REQUESTED not in ("compiled", "python", "numba"):      # a warning, not an error: an FMU imports this too
+    warnings.warn(f"ROBOFISH_KERNELS={REQUESTED!r} is neither compiled nor python: compiled is used", stacklevel=2)
+    REQUESTED = "compiled"
 
 
 @functools.lru_cache(maxsize=None)
