@@ -126,7 +126,7 @@ def normalize(x: np.ndarray) -> np.ndarray:
     return x
 
 
-@kernel
+@entry("f8[::1](BodyConstants[::1], f8[::1])")
 def mass_inverse(constants, tail_mass) -> np.ndarray:
     """(M + G)^-1 as 36 numbers row by row: the body's mass matrix (`BodyModel.constants`)
     plus the bent tail's extra added mass G over [u, v, r] (6 entries Xu, Xv, Xr, Yv, Yr, Nr;
