@@ -33,10 +33,11 @@ class FishBody(FishFmu):
         values = np.array(dataclasses.astuple(self.record(InitialState)))
         self.state = initial_state(values[:6], values[6:])      # advanced in place by body_advance
         self.outputs = np.empty(len(BODY_OUTPUTS))
+        self.inputs, self.loads = self.record_of(INPUTS, BODY_LOADS)       # the inputs, and by name
         self.publish(body_outputs(self.state, self.values(CURRENT_INPUTS)))
 
     def advance(self, current_time, step_size):
-        loads = self.values(INPUTS).view(BODY_LOADS, np.recarray)          # the inputs by name
-        body_advance(self.state, loads, step_size, substeps(step_size, self.max_substep), self.model.constants,
+        self.fill(INPUTS, self.inputs)
+        body_advance(self.state, self.loads, step_size, substeps(step_size, self.max_substep), self.model.constants,
                      self.outputs)
         self.publish(self.outputs.tolist())

@@ -13,15 +13,15 @@ from robofish_interface import PROPULSION_INPUTS, PROPULSION_OUTPUTS, propulsion
 
 INPUTS = tuple(name for name, _, _ in PROPULSION_INPUTS)     # frequency, undulation angle, bias, nu_r
 RELATIVE = INPUTS[3:]
-STILL = np.zeros(6)        # no extrapolation on the first step
 
 
 class FishPropulsion(FishFmu):
     """Tail drive of the paper's Fig. 5: travelling-wave joint commands, position servos
     with rate and angle limits, N-link tail kinematics and Lighthill's reactive force.
     Over a step, the body velocity it is given is extrapolated from the previous step's
-    (taken `previous_step` [s] before; not on the first step): the tail's force depends on
-    it, and the body's answer to that force comes only at the next communication point."""
+    (`previous_nu_r`, taken `previous_step` [s] before; not on the first step): the tail's
+    force depends on it, and the body's answer to that force comes only at the next
+    communication point."""
 
     description = ("RoboFish propulsion: servo-driven 4-link tail with caudal fin, Lighthill (1971) "
                    "elongated-body reactive force and yaw moment")
@@ -38,17 +38,16 @@ class FishPropulsion(FishFmu):
                                self.record(Thrust))
         self.state = self.model.initial_state()      # advanced in place by propulsion_advance
         self.outputs = np.empty(len(PROPULSION_OUTPUTS))
+        self.inputs, self.commands = self.record_of(INPUTS, PROPULSION_COMMANDS)     # the inputs, and by name
         self.previous_nu_r, self.previous_step = self.values(RELATIVE), 0.0
         self.check_gait_commands()
         self.publish(propulsion_outputs(self.model, self.state, self.values(RELATIVE), self.frequency))
 
     def advance(self, current_time, step_size):
         self.check_gait_commands()
-        inputs = self.values(INPUTS)
-        nu_r = inputs[3:]
-        rate = (nu_r - self.previous_nu_r) / self.previous_step if self.previous_step > 0.0 else STILL
-        propulsion_advance(self.state, inputs.view(PROPULSION_COMMANDS, np.recarray), rate, step_size,
+        self.fill(INPUTS, self.inputs)
+        propulsion_advance(self.state, self.commands, self.previous_nu_r, self.previous_step, step_size,
                            substeps(step_size, self.max_substep), self.model.shape.scale_for(self.undulation_angle),
                            self.model.constants, self.outputs)
-        self.previous_nu_r, self.previous_step = nu_r, step_size
+        self.previous_nu_r, self.previous_step = self.inputs[3:].copy(), step_size
         self.publish(self.outputs.tolist())

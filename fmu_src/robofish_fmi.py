@@ -114,6 +114,16 @@ class FishFmu(Fmi2Slave):
         """The current values of the variables `names` (a tuple) as an array."""
         return np.array(_fetcher(names)(self), dtype=float)
 
+    def record_of(self, names: tuple[str, ...], dtype: np.dtype) -> tuple[np.ndarray, np.recarray]:
+        """(an array for the variables `names`, the same memory viewed as one record of
+        `dtype`, read by name): made once, since a view costs 7 us; `fill` refreshes it."""
+        values = np.zeros(len(names))
+        return values, values.view(dtype, np.recarray)
+
+    def fill(self, names: tuple[str, ...], out: np.ndarray) -> None:
+        """The current values of the variables `names` into the array `out`."""
+        out[:] = _fetcher(names)(self)
+
     def publish(self, values: list[float]) -> None:
         """Set every output, in the order of `declare`, as the list `output_values` (the
         outputs are no attributes: one list is what get_real serves); FloatingPointError

@@ -35,8 +35,8 @@ tail = propulsor(fish, water, Servo(), Gait(), Thrust())
 z = np.array([0.4, 0.1, -0.05, 0.2, 0.1, 0.5, -0.3, 0.2, 0.1, 0.3, 0.2, 0.05, -0.1])
 p_inputs = np.array([1.0, math.radians(42.0), 0.1, 0.35, 0.02, 0.0, 0.0, 0.0, 0.1])
 z1, prop_out = z.copy(), np.empty(31)
-propulsion_advance(z1, p_inputs.view(PROPULSION_COMMANDS, np.recarray), (p_inputs[3:] - 0.9 * p_inputs[3:]) / 0.01,
-                   0.01, 5, tail.shape.scale_for(p_inputs[1]), tail.constants, prop_out)
+propulsion_advance(z1, p_inputs.view(PROPULSION_COMMANDS, np.recarray), p_inputs[3:] * 0.9, 0.01, 0.01, 5,
+                   tail.shape.scale_for(p_inputs[1]), tail.constants, prop_out)
 law = Controller(4, ControllerSettings(), body)
 out = law.step(1.0, 0.02, np.array([0.1, 0.2, 1.1, 0.05, -0.1, 0.3, 0.1, 0.0, 0.0, 0.01, 0.0, 0.02,
                                     0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.2, 0.0, -3.0]))

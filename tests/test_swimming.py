@@ -157,7 +157,7 @@ def test_a_beating_tail_in_an_ideal_fluid_cannot_accelerate_the_fish():
     nu, previous, speeds = np.zeros(6), np.zeros(6), []
     for k in range(int(20.0 / h)):
         commands = np.concatenate(([1.0, math.radians(42.0), 0.0], nu)).view(PROPULSION_COMMANDS, np.recarray)
-        propulsion_advance(z, commands, (nu - previous) / h if k else np.zeros(6), h, 2, scale, constants, tail_out)
+        propulsion_advance(z, commands, previous, h if k else 0.0, h, 2, scale, constants, tail_out)
         previous = nu
         inputs[0:6], inputs[15:21] = tail_out[16:22], tail_out[25:31]
         body_advance(x, inputs.view(BODY_LOADS, np.recarray), h, 1, body.constants, body_out)

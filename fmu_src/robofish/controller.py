@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body import BodyModel
-from .kernels import array, entry, kernel, record, record_type
+from .kernels import entry, kernel, record, record_type
 from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
@@ -134,6 +134,7 @@ OUTPUT_SIZE = 20         # tail frequency, undulation angle, bias, tau (6), erro
 CONTROLLER_INPUTS = record_type("ControllerInputs", [
     ("eta", "f8", (6,)), ("nu", "f8", (6,)), ("frequency", "f8"), ("undulation_angle", "f8"), ("bias", "f8"),
     ("eta_ref", "f8", (6,))])
+PITCH = CONTROLLER_INPUTS.fields["eta"][1] // 8 + 4       # where theta is in the inputs (eta[4])
 # The law's constants (Controller.constants): the mode, ControllerSettings of modes 1-3 and
 # 5 by their names, and the track's gains per DOF with its restoring-force estimate.
 CONTROLLER_CONSTANTS = record_type("ControllerConstants", [
@@ -170,6 +171,8 @@ class Controller:
         self.state[SIGN] = 1.0
         self.ring = np.zeros(64)         # the yaw samples of the heading average, grown by `step`
         self.outputs = np.empty(OUTPUT_SIZE)
+        self.measured_values = np.zeros(CONTROLLER_INPUTS.itemsize // 8)
+        self.measured = self.measured_values.view(CONTROLLER_INPUTS, np.recarray)   # made once: a view costs 7 us
 
     @property
     def waypoints(self) -> int:
@@ -185,12 +188,12 @@ class Controller:
         """The outputs (OUTPUT_SIZE, in the order of the FMU's CONTROLLER_OUTPUTS) at time t
         [s] for a sample period dt [s] from the inputs vector (eta, nu, frequency,
         undulation angle, bias, eta_ref: CONTROLLER_INPUTS), as a new list."""
-        measured = array(inputs).view(CONTROLLER_INPUTS, np.recarray)
+        self.measured_values[:] = inputs
         if self.mode == Mode.TRACK:
-            check_euler_attitude(float(measured.eta[0, 4]))
+            check_euler_attitude(float(self.measured_values[PITCH]))     # a record's attribute costs 5 us
         if self.state[RING_COUNT] >= self.ring.size:        # no room for the sample this step adds
             self.ring = _regrown(self.ring, self.state, 2 * self.ring.size)
-        control_step(self.state, self.ring, self.path, measured, t, dt, self.constants, self.outputs)
+        control_step(self.state, self.ring, self.path, self.measured, t, dt, self.constants, self.outputs)
         return self.outputs.tolist()
 
 

@@ -228,13 +228,16 @@ PROPULSION_COMMANDS = record_type("PropulsionCommands", [
     ("frequency", "f8"), ("undulation_angle", "f8"), ("bias", "f8"), ("nu_r", "f8", (6,))])
 
 
-@entry("void(f8[::1], PropulsionCommands[::1], f8[::1], f8, i8, f8, PropulsionConstants[::1], f8[::1])")
-def propulsion_advance(z, commands, nu_r_rate, h: float, substeps: int, scale: float, constants, outputs) -> None:
+@entry("void(f8[::1], PropulsionCommands[::1], f8[::1], f8, f8, i8, f8, PropulsionConstants[::1], f8[::1])")
+def propulsion_advance(z, commands, previous_nu_r, previous_step: float, h: float, substeps: int, scale: float,
+                       constants, outputs) -> None:
     """Advance the state z in place over a step h [s] under `commands` (a
-    PROPULSION_COMMANDS record; nu_r changing at nu_r_rate [per s] over the step) and the
-    gait's amplitude scale (tail.GaitShape.scale_for) by `propulsion_integrate`, then write
-    `propulsion_output_values` into `outputs`. `constants` is `Propulsor.constants`."""
+    PROPULSION_COMMANDS record) and the gait's amplitude scale (tail.GaitShape.scale_for)
+    by `propulsion_integrate`, then write `propulsion_output_values` into `outputs`. Over
+    the step, nu_r is extrapolated linearly from the value `previous_nu_r` it had
+    `previous_step` [s] before (0: held). `constants` is `Propulsor.constants`."""
     command = commands[0]
+    nu_r_rate = (command.nu_r - previous_nu_r) / previous_step if previous_step > 0.0 else np.zeros(6)
     mean, tail_mass = np.empty(6), np.empty(6)
     propulsion_integrate(z, h, substeps, command.frequency, scale, command.bias, command.nu_r, nu_r_rate, constants,
                          mean, tail_mass)
