@@ -22,7 +22,7 @@ import numpy as np
 
 from .added_mass import added_mass, added_mass_coriolis, appendage_added_mass
 from .damping import DragModel, drag_force, drag_model, fin_plates
-from .integrators import rk4_stage, rk4_update
+from .integrators import rk4_finish
 from .kernels import array, entry, kernel, record, record_type
 from .kinematics import cross, euler_from_entries, quaternion_from_euler, quaternion_rate, rotation_entries, to_body
 from .parameters import Fish, Water
@@ -186,15 +186,10 @@ def body_advance(x, loads, h: float, substeps: int, constants, outputs) -> None:
     k1, k2, k3, k4, stage = (np.empty(STATE_SIZE), np.empty(STATE_SIZE), np.empty(STATE_SIZE),
                              np.empty(STATE_SIZE), np.empty(STATE_SIZE))
     dt = h / substeps
+    args = (tau, current_ned, c, m_inverse)
     for _ in range(substeps):
-        body_derivative_into(k1, x, tau, current_ned, c, m_inverse)
-        rk4_stage(stage, x, k1, 0.5 * dt)
-        body_derivative_into(k2, stage, tau, current_ned, c, m_inverse)
-        rk4_stage(stage, x, k2, 0.5 * dt)
-        body_derivative_into(k3, stage, tau, current_ned, c, m_inverse)
-        rk4_stage(stage, x, k3, dt)
-        body_derivative_into(k4, stage, tau, current_ned, c, m_inverse)
-        rk4_update(x, k1, k2, k3, k4, dt)
+        body_derivative_into(k1, x, *args)
+        rk4_finish(body_derivative_into, x, args, k1, k2, k3, k4, stage, dt)
         normalize_into(x)
     body_output_values_into(outputs, x, current_ned)
 

@@ -3,8 +3,8 @@ Solving ODEs I, II.1), a communication step split into equal sub-steps no longer
 `max_substep`.
 
 `rk4_step` and `integrate` take any derivative function (tests, studies); the FMUs'
-compiled steps (body.body_advance, propulsor.propulsion_advance) call their own
-derivative with the in-place stages `rk4_stage` and `rk4_update`, which do the same
+compiled steps (body.body_advance, propulsor.propulsion_integrate) take their first
+stage's derivative themselves and `rk4_finish` the step in place, which does the same
 arithmetic in the same order without allocating.
 """
 from __future__ import annotations
@@ -50,6 +50,20 @@ def rk4_stage(out: np.ndarray, x: np.ndarray, k: np.ndarray, h: float) -> None:
     """out = x + h k (the argument of the next RK4 stage), in place."""
     for i in range(len(x)):
         out[i] = x[i] + h * k[i]
+
+
+@kernel
+def rk4_finish(derivative, x, args, k1, k2, k3, k4, stage, dt: float) -> None:
+    """Complete an RK4 step of length dt from x, in place, for x' = `derivative`(out, x,
+    *args) (a kernel writing into out) whose first stage k1 = x'(x) is computed; k2, k3,
+    k4 and stage are scratch arrays of x's size."""
+    rk4_stage(stage, x, k1, 0.5 * dt)
+    derivative(k2, stage, *args)
+    rk4_stage(stage, x, k2, 0.5 * dt)
+    derivative(k3, stage, *args)
+    rk4_stage(stage, x, k3, dt)
+    derivative(k4, stage, *args)
+    rk4_update(x, k1, k2, k3, k4, dt)
 
 
 @kernel

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .added_mass import plate_added_mass
-from .integrators import rk4_stage, rk4_update
+from .integrators import rk4_finish
 from .kernels import array, entry, kernel, record, record_type
 from .lighthill import reactive_force, virtual_mass
 from .parameters import Fish, Gait, Servo, Thrust, Water
@@ -190,18 +190,13 @@ def propulsion_integrate(z, h: float, substeps: int, frequency: float, scale: fl
     force, turn = tail_force(z, nu_r, c), turning_force(g0, q0, nu_r)
     total_x, total_y, total_n = 0.5 * (force[0] + turn[0]), 0.5 * (force[1] + turn[1]), 0.5 * (force[2] + turn[2])
     g[:], q[:] = g0, q0
+    args = (frequency, scale, bias, c)
     for k in range(substeps):
-        propulsion_derivative_into(k1, z, frequency, scale, bias, c)
+        propulsion_derivative_into(k1, z, *args)
         # A tail at rest under constant commands sits at a fixed point of this autonomous
         # ODE: the RK4 stages would return z unchanged, bit for bit.
         if frequency != 0.0 or np.any(k1 != 0.0):
-            rk4_stage(stage, z, k1, 0.5 * dt)
-            propulsion_derivative_into(k2, stage, frequency, scale, bias, c)
-            rk4_stage(stage, z, k2, 0.5 * dt)
-            propulsion_derivative_into(k3, stage, frequency, scale, bias, c)
-            rk4_stage(stage, z, k3, dt)
-            propulsion_derivative_into(k4, stage, frequency, scale, bias, c)
-            rk4_update(z, k1, k2, k3, k4, dt)
+            rk4_finish(propulsion_derivative_into, z, args, k1, k2, k3, k4, stage, dt)
             clip_rate_into(z[1 + n:1 + 2 * n], c.max_rate)
             tail_water_into(z, c, g, q)
         for i in range(6):
