@@ -34,6 +34,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+from robofish.kernels import record_view
 from robofish.parameters import flatten, unflatten
 from robofish_interface import COMMUNICATION_STEPS, EXTRA_PARAMETERS, GAIT_COMMAND_RANGES, RECORDS, VARIABLE_RANGES
 
@@ -116,9 +117,11 @@ class FishFmu(Fmi2Slave):
 
     def record_of(self, names: tuple[str, ...], dtype: np.dtype) -> tuple[np.ndarray, np.recarray]:
         """(an array for the variables `names`, the same memory viewed as one record of
-        `dtype`, read by name): made once, since a view costs 7 us; `fill` refreshes it."""
-        values = np.zeros(len(names))
-        return values, values.view(dtype, np.recarray)
+        `dtype`: robofish.kernels.record_view); `fill` refreshes the array."""
+        values, record = record_view(dtype)
+        if len(values) != len(names):
+            raise ValueError(f"{len(names)} variables do not fill a record of {len(values)} numbers")
+        return values, record
 
     def fill(self, names: tuple[str, ...], out: np.ndarray) -> None:
         """The current values of the variables `names` into the array `out`."""

@@ -135,7 +135,7 @@ def fills(record: np.dtype, inputs: list[tuple[str, float, str]], prefixes: dict
     the field's own name for one number."""
     names, start = [name for name, _, _ in inputs], 0
     for field in record.names:
-        count = max(1, record[field].shape[0] if record[field].shape else 1)
+        count = record[field].shape[0] if record[field].shape else 1
         taken, start = names[start:start + count], start + count
         if not all(n == field if field not in prefixes else n.startswith(prefixes[field]) for n in taken):
             return False

@@ -52,7 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body import BodyModel
-from .kernels import entry, kernel, record, record_type
+from .kernels import entry, kernel, record, record_type, record_view
 from .kinematics import check_euler_attitude, euler_rate_entries, euler_rotation_entries, to_body, wrap_angle
 from .parameters import Checked, spec
 from .restoring import restoring_force
@@ -171,8 +171,7 @@ class Controller:
         self.state[SIGN] = 1.0
         self.ring = np.zeros(64)         # the yaw samples of the heading average, grown by `step`
         self.outputs = np.empty(OUTPUT_SIZE)
-        self.measured_values = np.zeros(CONTROLLER_INPUTS.itemsize // 8)
-        self.measured = self.measured_values.view(CONTROLLER_INPUTS, np.recarray)   # made once: a view costs 7 us
+        self.measured_values, self.measured = record_view(CONTROLLER_INPUTS)
 
     @property
     def waypoints(self) -> int:

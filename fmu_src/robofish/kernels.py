@@ -150,6 +150,14 @@ def record(dtype: np.dtype, **values) -> np.recarray:
     return out
 
 
+def record_view(dtype: np.dtype) -> tuple[np.ndarray, np.recarray]:
+    """(a float64 array of zeros, the same memory viewed as one record of `dtype`, whose
+    fields are all float64): fill the array, pass the record. Make it once, not per step:
+    a recarray view costs about 7 us."""
+    values = np.zeros(dtype.itemsize // 8)
+    return values, values.view(dtype, np.recarray)
+
+
 def array(values) -> np.ndarray:
     """`values` as a contiguous float64 array, as the entries take them (no copy if it is one)."""
     return np.ascontiguousarray(values, dtype=np.float64)
