@@ -185,18 +185,24 @@ def frames(fish: Swimmer):
 
 def truth(fish: Swimmer) -> dict:
     """What the analysis should find: per bout its start, end, frequency and undulation
-    angle (the mean over its beats of the peak-to-peak tail angle, beats between upward
-    zero crossings as in the analysis), overall the cycle-weighted means, the bending
-    point [fraction of the length to the tail tip] and that length [px]."""
+    angle (the mean over its full beats of the peak-to-peak tail angle: beats between
+    upward zero crossings as in the analysis, with the bend at full amplitude throughout;
+    a beat on a bout's ramp is as small as the ramp makes it, and whether the analysis
+    counts it depends on where the bout's edge falls), overall the beat-weighted means,
+    the bending point [fraction of the length to the tail tip] and that length [px]."""
     fine = np.arange(int(fish.duration * TRUTH_RATE) + 1) / TRUTH_RATE
     angle = np.array([tail_angle(fish, t) for t in fine])
+    full = envelope(fish, fine) >= 1.0
     bouts, weights = [], []
     for start, end in _bout_times(fish):
         inside = (fine >= start) & (fine <= end)
         t, a = fine[inside], angle[inside]
         crossings = upward_crossings(t, detrend(a))
-        sweeps = [peak_to_peak(t[(t >= c0) & (t <= c1)], a[(t >= c0) & (t <= c1)], 1 / (c1 - c0))
-                  for c0, c1 in zip(crossings[:-1], crossings[1:])]
+        sweeps = []
+        for c0, c1 in zip(crossings[:-1], crossings[1:]):
+            beat = (t >= c0) & (t <= c1)
+            if full[inside][beat].all():
+                sweeps.append(peak_to_peak(t[beat], a[beat], 1 / (c1 - c0)))
         bouts.append({"start_s": start, "end_s": end, "frequency_hz": fish.frequency,
                       "undulation_angle_deg": math.degrees(float(np.mean(sweeps))) if sweeps else None})
         weights.append(len(sweeps))
