@@ -34,13 +34,13 @@ CASES = {
         look=Look(fps=30, noise=4, texture=8)),
 }
 
-ANGLE_TOLERANCE = 3.0      # deg, the bound: measured errors 0.7-2.9 deg (docs/video.md's table)
-PIVOT_TOLERANCE = 0.03     # of the length: measured 0-0.02
+ANGLE_TOLERANCE = 3.0      # deg, the bound: measured errors 0.2-1.0 deg (docs/video.md's table)
+PIVOT_TOLERANCE = 0.03     # of the length: measured 0.003-0.007
 # The known limit: a tail that bends from 75 % and ends in a forked fin, a 20 px chord from the
-# bending point to the fork, where a pixel's error in the bending point moves the angle 2.5 deg:
-# measured 75.0 deg against 68.4, the bending point 0.84 against 0.82 (a pixel or two of outline
-# smoothing makes the measured length 2 % long)
-TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (7.0, 0.03)}    # (angle [deg], bending point [1])
+# bending point to the fork, where a pixel's error in the bending point moves the angle 3 deg:
+# measured 71.6 deg against 68.4, the bending point 0.831 against 0.819 (75.0 and 0.840 before
+# the bending point was fitted to the envelope's growth above the noise)
+TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (4.0, 0.03)}    # (angle [deg], bending point [1])
 
 
 @pytest.fixture(scope="module")

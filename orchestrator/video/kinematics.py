@@ -303,31 +303,38 @@ def recoil_pivot(points: np.ndarray, forward: np.ndarray, spans: list[tuple[int,
     return float((k + shift) / (len(envelope) - 1)), envelope
 
 
-def bending_point(lateral: np.ndarray, arc: np.ndarray, powers=(1.0, 2.0), onset: float = 0.25) -> tuple[float, np.ndarray]:
+def bending_point(lateral: np.ndarray, arc: np.ndarray, powers=(1.0, 2.0), rise: float = 3.0,
+                  onset: float = 0.2) -> tuple[float, np.ndarray]:
     """Where the body starts to bend [fraction of the length], and the envelope: the
     standard deviation over the frames of the body's lateral position relative to the
-    head's axis, `lateral` (frames, points; NaN ignored) at fractions `arc`. The
-    variance is fitted (independent noise adds there, so a bend smaller than the noise
-    still counts) by least squares as a + b s + c s^2 + d max(0, s - p)^(2q), d > 0,
-    over p (steps of 0.005 L) and q in `powers` (a hinge grows linearly, a bend that
-    starts smoothly as the square; a + b s + c s^2 is the noise and the creep of a head
-    axis that wobbles a little), on the onset only: from the first point within 5 % of
-    the envelope's range above its least (in front of it the head's end wobbles) to the
-    first point behind that past `onset` of the range (further back the wave and a
-    rigid fin change the growth)."""
+    head's axis, `lateral` (frames, points; NaN ignored) at fractions `arc`.
+    The noise is the envelope's median in front of where it first doubles its least
+    (independent, it adds in variance: the bend's own motion is sqrt(e^2 - noise^2));
+    that motion is fitted by least squares as d (s - p)^q over p (steps of 0.0025 L, in
+    front of the window) and q in `powers` (a joint swings linearly from it, a body that
+    starts to bend smoothly as the square), on the onset only: from the first point
+    behind the least that stands `rise` times above the noise (a little above it, the
+    end of a rigid hull or the front corner of a turned tail link wobbles) to the first
+    past `onset` of the way to the envelope's peak (further back the wave, and the
+    oblique cut through a wide fin, change the growth). The growth is extrapolated back
+    to where it starts, which the noise hides."""
     envelope = np.nan_to_num(np.nanstd(lateral, axis=0))
-    floor = float(envelope[:int(0.9 * len(envelope))].min())
-    span = float(envelope.max()) - floor
-    first = int(np.argmax(envelope <= floor + 0.05 * span))
-    last = first + int(np.argmax(envelope[first:] > floor + onset * span))
-    arc_fit, var_fit = arc[first:last + 1], envelope[first:last + 1] ** 2
-    best = (math.inf, 0.5)
-    for p in np.arange(0.1, 0.9, 0.005):
+    least = int(np.argmin(envelope[:int(0.9 * len(envelope))]))
+    doubled = least + int(np.argmax(envelope[least:] > 2 * envelope[least]))
+    noise = float(np.median(envelope[least:max(doubled, least + 1)]))
+    above = envelope[least:] > rise * noise
+    if not above.any():
+        return float(arc[least]), envelope
+    first = least + int(np.argmax(above))
+    past = envelope[first + 1:] > noise + onset * (float(envelope.max()) - noise)
+    last = first + 1 + int(np.argmax(past)) if past.any() else len(envelope) - 1
+    arc_fit = arc[first:last + 1]
+    motion = np.sqrt(np.maximum(envelope[first:last + 1] ** 2 - noise ** 2, 0.0))
+    best = (math.inf, float(arc[first]))
+    for p in np.arange(arc[least], arc_fit[0], 0.0025):
         for q in powers:
-            design = np.column_stack([np.ones_like(arc_fit), arc_fit, arc_fit ** 2,
-                                      np.maximum(0.0, arc_fit - p) ** (2 * q)])
-            coef, *_ = np.linalg.lstsq(design, var_fit, rcond=None)
-            residual = float(np.sum((design @ coef - var_fit) ** 2))
-            if coef[3] > 0 and residual < best[0]:
+            shape = (arc_fit - p) ** q
+            residual = float(np.sum((shape * (shape @ motion) / (shape @ shape) - motion) ** 2))
+            if residual < best[0]:
                 best = (residual, float(p))
     return best[1], envelope
