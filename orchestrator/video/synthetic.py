@@ -66,10 +66,11 @@ def envelope(fish: Swimmer, t: np.ndarray) -> np.ndarray:
 
 
 def centre_line(fish: Swimmer, t: float, n: int = 80) -> tuple[np.ndarray, np.ndarray]:
-    """Arc lengths s [px] and points (n, 2) of the centre line in the body frame (x
-    forward, snout at 0), from the snout to the fin's trailing edge."""
-    s = np.linspace(0.0, fish.length, n)
+    """Arc lengths s [px] and points (n + 2, 2) of the centre line in the body frame (x
+    forward, snout at 0), from the snout to the fin's trailing edge; the bending point
+    and the fin's root are points of it, so that the fin's part is straight."""
     start, fin_root = fish.tail_start * fish.length, (1 - FIN) * fish.length
+    s = np.union1d(np.linspace(0.0, fish.length, n), [start, fin_root])
     xi = np.clip((s - start) / (fin_root - start), 0.0, 1.0)
     a = math.radians(fish.amplitude) * float(envelope(fish, np.array([t]))[0])
     phi = np.where(s > start, a * xi * np.sin(2 * math.pi * (fish.frequency * t - fish.wave * xi)), 0.0)
@@ -117,7 +118,8 @@ def outline(fish: Swimmer, t: float) -> np.ndarray:
     body = s <= (1 - FIN) * fish.length
     h = half_width(fish, s)[body]
     left, right = points[body] + h[:, None] * normal[body], points[body] - h[:, None] * normal[body]
-    root, axis = points[body][-1], tangent[body][-1]
+    root = points[body][-1]                     # the fin continues the centre line's last angle
+    axis = (points[-1] - root) / np.linalg.norm(points[-1] - root)
     side = np.array([-axis[1], axis[0]])
     fin_length, span = FIN * fish.length, 0.5 * fish.width * fish.length * 1.1
     if fish.fin == "forked":       # two lobes, the fork's notch at 40 % of the fin's length
