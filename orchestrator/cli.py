@@ -222,6 +222,9 @@ def command_analyze_video(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     if report["frames_without_fish"]:
         print(f"warning: no fish in frames {report['frames_without_fish']}", file=sys.stderr)
+    if report["frames_at_edge"]:
+        print(f"warning: the fish reaches the frame's edge in frames {report['frames_at_edge']} "
+              "(not measured)", file=sys.stderr)
     for limit in report["limits"]:
         print(f"warning: not reliable: {limit}", file=sys.stderr)
     print(_video_headline(report, args.scale))

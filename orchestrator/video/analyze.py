@@ -56,12 +56,14 @@ class Settings:
 
 @dataclass
 class Track:
-    """Per-frame results; None where no fish was found; a few frames kept for the
-    contact sheet (so that it reads no frame again)."""
+    """Per-frame results; None where no fish was found or it reaches the frame's edge
+    (`at_edge`: partly out of view, its midline and length would be short); a few frames
+    kept for the contact sheet (so that it reads no frame again)."""
     masks: list[Blob | None]
     lines: list[Midline | None]
     centroids: list[np.ndarray | None]
     stills: dict[int, "Still"]
+    at_edge: list[int]
 
 
 def _ranges(indices: list[int]) -> str:
@@ -80,10 +82,13 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
     """Mask, midline (not yet oriented) and centroid of the fish in every frame."""
     background = background_model(footage, roi, settings.background_window_s)
     find = Finder(background)
-    masks, lines, centroids, stills = [], [], [], {}
+    masks, lines, centroids, stills, at_edge = [], [], [], {}, []
     keep = set(np.linspace(0, footage.count - 1, STILLS).astype(int))
     for i, frame in enumerate(prefetched(footage.frames(roi))):
         mask = find(i, frame)
+        if mask is not None and mask.reaches_edge(frame.shape):
+            at_edge.append(i)
+            mask = None
         line = find_midline(mask, POINTS) if mask is not None else None
         masks.append(mask if line is not None else None)
         lines.append(line)
@@ -91,13 +96,17 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
         if line is not None and i in keep:
             stills[i] = Still.around(frame, line)
     found = [i for i, line in enumerate(lines) if line is not None]
-    missing = [i for i, line in enumerate(lines) if line is None]
+    missing = [i for i, line in enumerate(lines) if line is None and i not in set(at_edge)]
+    if not found and at_edge:
+        raise UserError(f"{footage.source}: the fish reaches the frame's edge in every frame it is found in "
+                        f"(frames {_ranges(at_edge)}): nothing to measure a whole fish on")
     if not found:
         raise UserError(f"{footage.source}: no fish found in any of its {len(lines)} frames")
-    if len(missing) > MAX_MISSING * len(lines):
-        raise UserError(f"{footage.source}: no fish found in {len(missing)} of {len(lines)} frames "
-                        f"(frames {_ranges(missing)})")
-    return Track(masks, lines, centroids, stills)
+    if len(missing) + len(at_edge) > MAX_MISSING * len(lines):
+        raise UserError(f"{footage.source}: no whole fish in {len(missing) + len(at_edge)} of {len(lines)} frames "
+                        f"(no fish in frames {_ranges(missing) or 'none'}; at the frame's edge in "
+                        f"{_ranges(at_edge) or 'none'})")
+    return Track(masks, lines, centroids, stills, at_edge)
 
 
 def orient(lines: list[Midline | None]) -> list[Midline | None]:
@@ -156,8 +165,11 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         np.array([lines[i].points for i in valid]), np.array([m.forward for m in measures]), spans,
         max(2, int(round(footage.fps / headline["tail_beat_frequency_hz"]))))
     report = {
-        "source": str(source), "frames": footage.count, "frames_with_fish": len(valid),
-        "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None]),
+        "source": str(source), "frames": footage.count, "frames_with_fish": len(valid) + len(result.at_edge),
+        "frames_measured": len(valid),
+        "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None
+                                        and i not in set(result.at_edge)]),
+        "frames_at_edge": _ranges(result.at_edge),
         "fps": footage.fps, "duration_s": footage.count / footage.fps,
         "frame_size_px": [footage.width, footage.height], "roi_px": list(roi) if roi else None,
         "preparation": "head-fixed" if head_fixed else "free-swimming",

@@ -59,6 +59,13 @@ class Blob:
         """The outline, in frame coordinates (OpenCV contours)."""
         return cv2.findContours(self.crop, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(self.x0, self.y0))[0]
 
+    def reaches_edge(self, shape: tuple[int, int]) -> bool:
+        """Whether the fish touches the edge of a frame of `shape` (rows, cols): partly out of view."""
+        h, w = self.crop.shape
+        return bool((self.x0 == 0 and self.crop[:, 0].any()) or (self.y0 == 0 and self.crop[0].any())
+                    or (self.x0 + w >= shape[1] and self.crop[:, shape[1] - 1 - self.x0].any())
+                    or (self.y0 + h >= shape[0] and self.crop[shape[0] - 1 - self.y0].any()))
+
     def centroid(self) -> np.ndarray:
         m = cv2.moments(self.crop, binaryImage=True)
         return np.array([m["m10"] / m["m00"] + self.x0, m["m01"] / m["m00"] + self.y0])
