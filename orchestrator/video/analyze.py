@@ -103,9 +103,11 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
     if not found:
         raise UserError(f"{footage.source}: no fish found in any of its {len(lines)} frames")
     if len(missing) + len(at_edge) > MAX_MISSING * len(lines):
-        raise UserError(f"{footage.source}: no whole fish in {len(missing) + len(at_edge)} of {len(lines)} frames "
-                        f"(no fish in frames {_ranges(missing) or 'none'}; at the frame's edge in "
-                        f"{_ranges(at_edge) or 'none'})")
+        count = f"{len(missing) + len(at_edge)} of {len(lines)} frames"
+        if not at_edge:
+            raise UserError(f"{footage.source}: no fish found in {count} (frames {_ranges(missing)})")
+        raise UserError(f"{footage.source}: no whole fish in {count} (no fish in frames {_ranges(missing) or 'none'}; "
+                        f"the fish reaches the frame's edge in frames {_ranges(at_edge)})")
     return Track(masks, lines, centroids, stills, at_edge)
 
 
