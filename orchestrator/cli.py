@@ -224,7 +224,8 @@ def command_analyze_video(args: argparse.Namespace) -> int:
         print(f"warning: no fish in frames {report['frames_without_fish']}", file=sys.stderr)
     if report["frames_at_edge"]:
         print(f"warning: the fish reaches the frame's edge in frames {report['frames_at_edge']} "
-              "(not measured)", file=sys.stderr)
+              + ("(most frames: measured all the same)" if report["frames_at_edge_measured"] else "(not measured)"),
+              file=sys.stderr)
     for limit in report["limits"]:
         print(f"warning: not reliable: {limit}", file=sys.stderr)
     print(_video_headline(report, args.scale))

@@ -119,12 +119,22 @@ def test_a_fish_partly_out_of_view_is_counted_but_not_measured(tmp_path, capsys)
     assert main(["analyze-video", str(video), "--out", str(out)]) == 0
     report, true = json.loads((out / "kinematics.json").read_text()), truth(fish)
     assert report["frames_with_fish"] == true["frames"] and report["frames_without_fish"] == ""
+    assert not report["frames_at_edge_measured"]
     first, *_, last = report["frames_at_edge"].split(", ")
     assert first.startswith("0-") and last.endswith(f"-{true['frames'] - 1}")
     assert report["frames_measured"] < true["frames"] - 40
     assert "reaches the frame's edge in frames 0-" in capsys.readouterr().err
     assert abs(report["bending_point_fraction"] - true["pivot_fraction"]) <= PIVOT_TOLERANCE
     assert abs(report["undulation_angle_deg"] - true["undulation_angle_deg"]) <= ANGLE_TOLERANCE
+
+
+def test_a_fish_at_the_edge_in_every_frame_is_measured_all_the_same(analysed, tmp_path):
+    # a clip cropped tightly round a head-fixed fish: the crop cuts 2 px off its snout in every frame
+    video, _ = analysed("tail at 30 %, truncate, 150 px, head-fixed, 120 fps")
+    report = analyze(str(video), tmp_path / "analysis", roi=(0, 0, 158, 240))
+    assert report["frames_at_edge"] == f"0-{report['frames'] - 1}" and report["frames_at_edge_measured"]
+    assert report["frames_with_fish"] == report["frames_measured"] == report["frames"]
+    assert report["preparation"] == "head-fixed" and abs(report["tail_beat_frequency_hz"] - 3.0) <= 0.03 * 3.0
 
 
 def test_too_few_frames_a_cycle_gives_no_headline(tmp_path):

@@ -57,13 +57,15 @@ class Settings:
 @dataclass
 class Track:
     """Per-frame results; None where no fish was found or it reaches the frame's edge
-    (`at_edge`: partly out of view, its midline and length would be short); a few frames
-    kept for the contact sheet (so that it reads no frame again)."""
+    (`at_edge`, partly out of view: its midline and length would be short) unless it does
+    so in most frames (`edge_measured`); a few frames kept for the contact sheet (so that
+    it reads no frame again)."""
     masks: list[Blob | None]
     lines: list[Midline | None]
     centroids: list[np.ndarray | None]
     stills: dict[int, "Still"]
-    at_edge: list[int]
+    at_edge: list[int]           # frames where the fish touches the frame's edge
+    edge_measured: bool          # ... and they are measured (most frames are such)
 
 
 def _ranges(indices: list[int]) -> str:
@@ -79,27 +81,31 @@ def _ranges(indices: list[int]) -> str:
 
 
 def track(footage: Footage, roi, settings: Settings) -> Track:
-    """Mask, midline (not yet oriented) and centroid of the fish in every frame."""
+    """Mask, midline (not yet oriented) and centroid of the fish in every frame. Frames
+    where the fish touches the frame's edge are left out when it is seen whole in at least
+    as many others (it swims into or out of view); a fish at the edge in most frames (a
+    clip cropped tightly round it, a head held at the edge) is measured in all of them."""
     background = background_model(footage, roi, settings.background_window_s)
     find = Finder(background)
-    masks, lines, centroids, stills, at_edge = [], [], [], {}, []
+    masks, lines, centroids, stills, touching = [], [], [], {}, []
     keep = set(np.linspace(0, footage.count - 1, STILLS).astype(int))
     for i, frame in enumerate(prefetched(footage.frames(roi))):
         mask = find(i, frame)
-        if mask is not None and mask.reaches_edge(frame.shape):
-            at_edge.append(i)
-            mask = None
         line = find_midline(mask, POINTS) if mask is not None else None
         masks.append(mask if line is not None else None)
         lines.append(line)
         centroids.append(None if line is None else mask.centroid())
+        if line is not None and mask.reaches_edge(frame.shape):
+            touching.append(i)
         if line is not None and i in keep:
             stills[i] = Still.around(frame, line)
+    whole = sum(line is not None for line in lines) - len(touching)
+    at_edge = touching if whole >= len(touching) else []
+    for i in at_edge:
+        masks[i] = lines[i] = centroids[i] = None
+        stills.pop(i, None)
     found = [i for i, line in enumerate(lines) if line is not None]
     missing = [i for i, line in enumerate(lines) if line is None and i not in set(at_edge)]
-    if not found and at_edge:
-        raise UserError(f"{footage.source}: the fish reaches the frame's edge in every frame it is found in "
-                        f"(frames {_ranges(at_edge)}): nothing to measure a whole fish on")
     if not found:
         raise UserError(f"{footage.source}: no fish found in any of its {len(lines)} frames")
     if len(missing) + len(at_edge) > MAX_MISSING * len(lines):
@@ -108,7 +114,7 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
             raise UserError(f"{footage.source}: no fish found in {count} (frames {_ranges(missing)})")
         raise UserError(f"{footage.source}: no whole fish in {count} (no fish in frames {_ranges(missing) or 'none'}; "
                         f"the fish reaches the frame's edge in frames {_ranges(at_edge)})")
-    return Track(masks, lines, centroids, stills, at_edge)
+    return Track(masks, lines, centroids, stills, touching, bool(touching) and not at_edge)
 
 
 def orient(lines: list[Midline | None]) -> list[Midline | None]:
@@ -167,11 +173,13 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         np.array([lines[i].points for i in valid]), np.array([m.forward for m in measures]), spans,
         max(2, int(round(footage.fps / headline["tail_beat_frequency_hz"]))))
     report = {
-        "source": str(source), "frames": footage.count, "frames_with_fish": len(valid) + len(result.at_edge),
+        "source": str(source), "frames": footage.count,
+        "frames_with_fish": len(valid) + (0 if result.edge_measured else len(result.at_edge)),
         "frames_measured": len(valid),
         "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None
                                         and i not in set(result.at_edge)]),
         "frames_at_edge": _ranges(result.at_edge),
+        "frames_at_edge_measured": result.edge_measured,
         "fps": footage.fps, "duration_s": footage.count / footage.fps,
         "frame_size_px": [footage.width, footage.height], "roi_px": list(roi) if roi else None,
         "preparation": "head-fixed" if head_fixed else "free-swimming",
