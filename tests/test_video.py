@@ -75,9 +75,9 @@ def test_analysis_recovers_frequency_and_undulation_angle(swim_run, tmp_path, fr
           f"(true {truth['undulation_angle_deg']:.2f}), fish {truth['fish_length_px']:.0f} px")
     assert truth["tail_beat_frequency_hz"] == pytest.approx(frequency)
     assert abs(report["tail_beat_frequency_hz"] - frequency) <= 0.03 * frequency
-    # 4.5 deg peak to peak (was 6; the errors are 0-4.1 deg, the largest at 80 deg through noise and
-    # a lighting drift on a 66 px fish)
-    assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 4.5
+    # the 3 deg (was 4.5, with errors of 0-4.1 deg before the midline was found on the fish's
+    # core; now 0.1-2.3 deg, the largest at 80 deg through noise, blur and a lighting drift on a 61 px fish)
+    assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 3.0
     assert report["frames_with_fish"] == report["frames"]
 
 
@@ -89,9 +89,14 @@ def test_outputs_image_sequence_and_emitted_scenario(swim_run, tmp_path, fmu_dir
     out = tmp_path / "analysis"
     scenario = tmp_path / "from_video.csv"
     code = main(["analyze-video", str(frames / "*.png"), "--fps", "25", "--scale", str(truth["scale_px_per_m"]),
-                 "--out", str(out), "--emit-scenario", str(scenario), "--pivot-fraction", str(ROBOT_JOINT)])
+                 "--out", str(out), "--emit-scenario", str(scenario)])
     assert code == 0
     report = json.loads((out / "kinematics.json").read_text())
+    # the bending point is found in the footage at the robot's first joint, and the emitted scenario's
+    # undulation angle measured from there (0.605 and 40.0 deg against 45.1 before the midline was found
+    # on the fish's core; 0.672 and 45.6 since)
+    assert abs(report["bending_point_fraction"] - ROBOT_JOINT) <= 0.03
+    assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 3.0
     for key in ("tail_beat_frequency_hz", "undulation_angle_deg", "tail_amplitude_px", "tail_amplitude_m",
                 "tail_beat_frequency_uncertainty_hz", "undulation_angle_sem_deg", "body_wavelength_m",
                 "swimming_speed_m_s", "body_length_m"):

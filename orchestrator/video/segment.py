@@ -17,6 +17,12 @@ morphologically, holes filled; the fish is the largest connected component (no
 opening: it would cut the thin caudal fin, and the largest component already drops the
 noise specks). After the first detection only a box around the last one is searched
 (`Finder`), the whole frame again when the fish is lost or touches the box's edge.
+That mask reaches out into the blurred edge, 1-1.5 px beyond the fish: it fills the V of a
+forked fin and merges a turned lobe with the body. The midline is found on the fish's
+`core`: the mask where the difference stands at least CORE_LEVEL of the way from the
+bottom's level to the fish's own contrast (its 90th percentile), joined to a 3 px band
+along the mask's skeleton, so that a thin, faint tail (a robot's blurred links, a larva's
+fin fold), which that level would cut, stays whole.
 """
 from __future__ import annotations
 
@@ -26,6 +32,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from skimage.morphology import skeletonize
 
 from .frames import prefetched
 
@@ -35,15 +42,19 @@ REPAIR_SIZE = 151         # px: the largest square the local contrast of a still
 PERCENTILE = 85        # of the samples, for a dark fish (15 for a light one)
 MIN_AREA_PX = 40
 PAD = 2                # px of margin around the fish's bounding box
+CORE_LEVEL = 0.3       # of the fish's contrast above the bottom: the core's outline (chosen on the fish of
+#                        scripts/video_recovery.py's first set among 0.2, 0.3 and 0.4; checked on its second)
 
 
 @dataclass(frozen=True)
 class Blob:
     """The fish's mask cropped to its bounding box plus PAD pixels (uint8, 1 inside),
-    its corner at (x0, y0) in the frame: a frame's worth of masks costs kilobytes."""
+    its corner at (x0, y0) in the frame, and its core (the same crop; None: the mask is
+    the core): a frame's worth of masks costs kilobytes."""
     x0: int
     y0: int
     crop: np.ndarray
+    core: np.ndarray | None = None
 
     def pixels(self) -> np.ndarray:
         """(n, 2) frame coordinates (x, y) of the fish's pixels."""
@@ -249,11 +260,28 @@ def fish_mask(frame: np.ndarray, background: np.ndarray,
     x, y, w, h = (int(stats[largest, k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH,
                                                     cv2.CC_STAT_HEIGHT))
     cx, cy = max(0, x - PAD), max(0, y - PAD)
-    mask = (labels[cy:y + h + PAD, cx:x + w + PAD] == largest).astype(np.uint8)
+    mask = _filled(labels[cy:y + h + PAD, cx:x + w + PAD] == largest)
+    return Blob(cx + x0, cy + y0, mask, _core(mask, diff[cy:y + h + PAD, cx:x + w + PAD], level))
+
+
+def _filled(mask: np.ndarray) -> np.ndarray:
+    """The mask (one component) with its holes filled (uint8)."""
+    mask = mask.astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
-    cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)   # fills holes
-    return Blob(cx + x0, cy + y0, filled)
+    cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
+    return filled
+
+
+def _core(mask: np.ndarray, diff: np.ndarray, level: float) -> np.ndarray:
+    """The fish's core in its mask (module docstring): `diff` the smoothed difference
+    from the bottom over the mask's crop, `level` the bottom's own; its largest component."""
+    contrast = float(np.percentile(diff[mask > 0], 90))
+    sharp = (diff > level + CORE_LEVEL * (contrast - level)) & (mask > 0)
+    spine = cv2.dilate(skeletonize(mask > 0).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    count, labels, stats, _ = cv2.connectedComponentsWithStats((sharp | (spine & (mask > 0))).astype(np.uint8),
+                                                                connectivity=8)
+    return _filled(labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))) if count > 1 else mask
 
 
 class Finder:
