@@ -100,21 +100,21 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
         if line is not None and i in keep:
             stills[i] = Still.around(frame, line)
     whole = sum(line is not None for line in lines) - len(touching)
-    at_edge = touching if whole >= len(touching) else []
-    for i in at_edge:
+    left_out = set(touching) if whole >= len(touching) else set()
+    for i in left_out:
         masks[i] = lines[i] = centroids[i] = None
         stills.pop(i, None)
     found = [i for i, line in enumerate(lines) if line is not None]
-    missing = [i for i, line in enumerate(lines) if line is None and i not in set(at_edge)]
+    missing = [i for i, line in enumerate(lines) if line is None and i not in left_out]
     if not found:
         raise UserError(f"{footage.source}: no fish found in any of its {len(lines)} frames")
-    if len(missing) + len(at_edge) > MAX_MISSING * len(lines):
-        count = f"{len(missing) + len(at_edge)} of {len(lines)} frames"
-        if not at_edge:
+    if len(missing) + len(left_out) > MAX_MISSING * len(lines):
+        count = f"{len(missing) + len(left_out)} of {len(lines)} frames"
+        if not left_out:
             raise UserError(f"{footage.source}: no fish found in {count} (frames {_ranges(missing)})")
         raise UserError(f"{footage.source}: no whole fish in {count} (no fish in frames {_ranges(missing) or 'none'}; "
-                        f"the fish reaches the frame's edge in frames {_ranges(at_edge)})")
-    return Track(masks, lines, centroids, stills, touching, bool(touching) and not at_edge)
+                        f"the fish reaches the frame's edge in frames {_ranges(touching)})")
+    return Track(masks, lines, centroids, stills, touching, bool(touching) and not left_out)
 
 
 def orient(lines: list[Midline | None]) -> list[Midline | None]:
@@ -172,12 +172,11 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     recoil, recoil_envelope = (None, np.array([])) if head_fixed else recoil_pivot(
         np.array([lines[i].points for i in valid]), np.array([m.forward for m in measures]), spans,
         max(2, int(round(footage.fps / headline["tail_beat_frequency_hz"]))))
+    left_out = set() if result.edge_measured else set(result.at_edge)
     report = {
         "source": str(source), "frames": footage.count,
-        "frames_with_fish": len(valid) + (0 if result.edge_measured else len(result.at_edge)),
-        "frames_measured": len(valid),
-        "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None
-                                        and i not in set(result.at_edge)]),
+        "frames_with_fish": len(valid) + len(left_out), "frames_measured": len(valid),
+        "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None and i not in left_out]),
         "frames_at_edge": _ranges(result.at_edge),
         "frames_at_edge_measured": result.edge_measured,
         "fps": footage.fps, "duration_s": footage.count / footage.fps,
