@@ -172,13 +172,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     recoil, recoil_envelope = (None, np.array([])) if head_fixed else recoil_pivot(
         np.array([lines[i].points for i in valid]), np.array([m.forward for m in measures]), spans,
         max(2, int(round(footage.fps / headline["tail_beat_frequency_hz"]))))
-    left_out = set() if result.edge_measured else set(result.at_edge)
     report = {
-        "source": str(source), "frames": footage.count,
-        "frames_with_fish": len(valid) + len(left_out), "frames_measured": len(valid),
-        "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None and i not in left_out]),
-        "frames_at_edge": _ranges(result.at_edge),
-        "frames_at_edge_measured": result.edge_measured,
+        "source": str(source), "frames": footage.count, **_frame_counts(result, lines, valid),
         "fps": footage.fps, "duration_s": footage.count / footage.fps,
         "frame_size_px": [footage.width, footage.height], "roi_px": list(roi) if roi else None,
         "preparation": "head-fixed" if head_fixed else "free-swimming",
@@ -205,6 +200,15 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     _write_outputs(Path(out_dir), report, footage, roi, result, lines, dict(zip(valid, measures)),
                    (times, tip, angle, bouts), scale, overlay_video)
     return report
+
+
+def _frame_counts(result: Track, lines, valid: list[int]) -> dict:
+    """kinematics.json's counts of the frames: with the fish (at the frame's edge or not),
+    measured, without it, at the edge (and whether those are measured)."""
+    left_out = set() if result.edge_measured else set(result.at_edge)
+    return {"frames_with_fish": len(valid) + len(left_out), "frames_measured": len(valid),
+            "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None and i not in left_out]),
+            "frames_at_edge": _ranges(result.at_edge), "frames_at_edge_measured": result.edge_measured}
 
 
 def _qualify(report: dict, bouts: list[Bout], fps: float, frames: int) -> None:
