@@ -66,6 +66,7 @@ class Track:
     stills: dict[int, "Still"]
     at_edge: list[int]           # frames where the fish touches the frame's edge
     edge_measured: bool          # ... and they are measured (most frames are such)
+    without_fish: list[int]      # frames where no fish was found
 
 
 def _ranges(indices: list[int]) -> str:
@@ -114,7 +115,7 @@ def track(footage: Footage, roi, settings: Settings) -> Track:
             raise UserError(f"{footage.source}: no fish found in {count} (frames {_ranges(missing)})")
         raise UserError(f"{footage.source}: no whole fish in {count} (no fish in frames {_ranges(missing) or 'none'}; "
                         f"the fish reaches the frame's edge in frames {_ranges(touching)})")
-    return Track(masks, lines, centroids, stills, touching, bool(touching) and not left_out)
+    return Track(masks, lines, centroids, stills, touching, bool(touching) and not left_out, missing)
 
 
 def orient(lines: list[Midline | None]) -> list[Midline | None]:
@@ -173,7 +174,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         np.array([lines[i].points for i in valid]), np.array([m.forward for m in measures]), spans,
         max(2, int(round(footage.fps / headline["tail_beat_frequency_hz"]))))
     report = {
-        "source": str(source), "frames": footage.count, **_frame_counts(result, lines, valid),
+        "source": str(source), "frames": footage.count, **_frame_counts(result, valid),
         "fps": footage.fps, "duration_s": footage.count / footage.fps,
         "frame_size_px": [footage.width, footage.height], "roi_px": list(roi) if roi else None,
         "preparation": "head-fixed" if head_fixed else "free-swimming",
@@ -202,12 +203,12 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     return report
 
 
-def _frame_counts(result: Track, lines, valid: list[int]) -> dict:
+def _frame_counts(result: Track, valid: list[int]) -> dict:
     """kinematics.json's counts of the frames: with the fish (at the frame's edge or not),
     measured, without it, at the edge (and whether those are measured)."""
-    left_out = set() if result.edge_measured else set(result.at_edge)
-    return {"frames_with_fish": len(valid) + len(left_out), "frames_measured": len(valid),
-            "frames_without_fish": _ranges([i for i, line in enumerate(lines) if line is None and i not in left_out]),
+    left_out = 0 if result.edge_measured else len(result.at_edge)
+    return {"frames_with_fish": len(valid) + left_out, "frames_measured": len(valid),
+            "frames_without_fish": _ranges(result.without_fish),
             "frames_at_edge": _ranges(result.at_edge), "frames_at_edge_measured": result.edge_measured}
 
 

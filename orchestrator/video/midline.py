@@ -135,7 +135,7 @@ def _resample(path: np.ndarray, n: int) -> np.ndarray:
 def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     """The midline of the fish's shape (its core, segment.py), or None if the shape has
     no usable skeleton."""
-    crop, x0, y0 = (blob.crop if blob.core is None else blob.core).astype(bool), blob.x0, blob.y0
+    crop, x0, y0 = blob.core.astype(bool), blob.x0, blob.y0
     skeleton = skeletonize(crop)
     if skeleton.sum() < 3:
         return None

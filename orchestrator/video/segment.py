@@ -49,12 +49,12 @@ CORE_LEVEL = 0.3       # of the fish's contrast above the bottom: the core's out
 @dataclass(frozen=True)
 class Blob:
     """The fish's mask cropped to its bounding box plus PAD pixels (uint8, 1 inside),
-    its corner at (x0, y0) in the frame, and its core (the same crop; None: the mask is
-    the core): a frame's worth of masks costs kilobytes."""
+    its corner at (x0, y0) in the frame, and its core (the same crop, module docstring):
+    a frame's worth of masks costs kilobytes."""
     x0: int
     y0: int
     crop: np.ndarray
-    core: np.ndarray | None = None
+    core: np.ndarray
 
     def pixels(self) -> np.ndarray:
         """(n, 2) frame coordinates (x, y) of the fish's pixels."""

@@ -198,12 +198,12 @@ def truth(fish: Swimmer) -> dict:
     bouts, weights = [], []
     for start, end in _bout_times(fish):
         inside = (fine >= start) & (fine <= end)
-        t, a = fine[inside], angle[inside]
+        t, a, steady = fine[inside], angle[inside], full[inside]
         crossings = upward_crossings(t, detrend(a))
         sweeps = []
         for c0, c1 in zip(crossings[:-1], crossings[1:]):
             beat = (t >= c0) & (t <= c1)
-            if full[inside][beat].all():
+            if steady[beat].all():
                 sweeps.append(peak_to_peak(t[beat], a[beat], 1 / (c1 - c0)))
         bouts.append({"start_s": start, "end_s": end, "frequency_hz": fish.frequency,
                       "undulation_angle_deg": math.degrees(float(np.mean(sweeps))) if sweeps else None})
