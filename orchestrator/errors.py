@@ -14,6 +14,15 @@ class RunError(UserError):
     exit_code = 1
 
 
+class Interrupted(UserError):
+    """A stop (Ctrl-C, SIGTERM) that came while a run's results were written: they are
+    complete, what follows them is not done. Exit code 128 + the signal's number."""
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.exit_code = 128 + int(signum)
+
+
 def suggest(name: str, choices) -> str:
     """' (did you mean X?)' for the closest of `choices`, or ''."""
     close = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.6)

@@ -10,7 +10,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
-from .errors import RunError
+from .errors import Interrupted, RunError
 from .figures.fishdraw import fish_geometry
 from .cosim.master import simulate
 from .cosim.plan import RunOptions
@@ -18,6 +18,7 @@ from .results.metrics import compute
 from .results.folder import clear_run_outputs, versions, write_results, write_summary
 from .scenario.files import Scenario
 from .cosim.system import fish_system
+from .stopping import StopRequests
 from .waiting import announced
 
 SUMMARY_SCHEMA = 2      # summary.json's layout: 2 keeps the metrics in their own block ("metrics")
@@ -27,34 +28,54 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
             progress: Callable[[int, int], None] | None = None, plots: bool = True, quiet: bool = True) -> dict:
     """Run `scenario` into `out_dir`; return the summary (also when the run failed or was
     interrupted: its results up to the last good step are written). RunError if it
-    failed before its first step (summary.json then holds only the reason). Unless
-    `quiet`, a terminal hears of a wait over 2 s for the results or the figures."""
+    failed before its first step, KeyboardInterrupt if it was stopped there (summary.json
+    then holds only the reason); Interrupted for a stop asked for once the run had ended,
+    after results.csv and summary.json (not the figures). Unless `quiet`, a terminal
+    hears of a wait over 2 s for the results or the figures."""
     start = time.perf_counter()
     clear_run_outputs(out_dir)
     base = {"schema_version": SUMMARY_SCHEMA,
             "scenario": {"file": str(scenario.path), "name": scenario.name, "description": scenario.description,
                          "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
             "versions": versions()}
+    with StopRequests() as stop:                 # from loading until summary.json is written
+        result = _simulate(scenario, options, out_dir, fmu_dir, progress, quiet, base, stop)
+        try:
+            summary = _record(result, scenario, options, out_dir, base, start, quiet)
+        finally:
+            result.discard()
+    if summary["status"] != "ok":
+        return summary
+    if stop.requested:
+        raise Interrupted(f"{stop.reason()} once the run had ended: {Path(out_dir) / 'results.csv'} and summary.json "
+                          "are complete, the figures are not drawn", stop.requested)
+    if plots:
+        _draw(out_dir, summary, quiet)
+    return summary
+
+
+def _simulate(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Path | None,
+              progress: Callable[[int, int], None] | None, quiet: bool, base: dict, stop: StopRequests):
+    """The run's RunResult: a co-simulation of the FMUs in `fmu_dir`, or the monolithic
+    reference when it is None. Before a first step, summary.json says why there is none."""
     try:
         if fmu_dir is None:
             from .cosim.monolithic import simulate_monolithic      # scipy: 1 s to import, only when asked
             with announced(f"running {scenario.name} as the monolithic reference (no progress bar)", not quiet):
-                result = simulate_monolithic(fish_system(), scenario, options)
-        else:
-            spool = Path(out_dir) / f".rows.{os.getpid()}"     # the rows on disk while the run runs
-            result = simulate(fish_system(), scenario, fmu_dir, replace(options, spool=spool), progress=progress)
+                return simulate_monolithic(fish_system(), scenario, options, stop)
+        spool = Path(out_dir) / f".rows.{os.getpid()}"     # the rows on disk while the run runs
+        return simulate(fish_system(), scenario, fmu_dir, replace(options, spool=spool), progress, stop)
     except RunError as error:
         write_summary(out_dir, {"status": "failed", "error": str(error), **base})
         raise
-    try:
-        return _finish(result, scenario, options, out_dir, base, start, plots, quiet)
-    finally:
-        result.discard()
+    except KeyboardInterrupt:
+        write_summary(out_dir, {"status": "interrupted", "error": f"{stop.reason()} before the first step", **base})
+        raise
 
 
-def _finish(result, scenario: Scenario, options: RunOptions, out_dir: Path, base: dict, start: float, plots: bool,
+def _record(result, scenario: Scenario, options: RunOptions, out_dir: Path, base: dict, start: float,
             quiet: bool) -> dict:
-    """results.csv, summary.json with the metrics, figures and report of a run that ran."""
+    """results.csv, then summary.json with the metrics, of a run that ran; its summary."""
     try:
         with announced(f"writing {Path(out_dir) / 'results.csv'}", not quiet):
             write_results(out_dir, result.columns, result.units)
@@ -91,17 +112,29 @@ def _finish(result, scenario: Scenario, options: RunOptions, out_dir: Path, base
     result.discard()                             # the rows' memory before the figures read results.csv
     try:
         write_summary(out_dir, summary)
-        if plots and summary["status"] == "ok":
-            from .figures.plots import all_figures
-            from .results.report import write_report
-            with announced(f"drawing the figures and report.html in {out_dir}", not quiet):
-                all_figures(out_dir)
-                write_report(out_dir)
     except OSError as error:
-        reason = f"cannot write into {out_dir}: {error.strerror or error} (results.csv is written)"
-        _try_summary(out_dir, {**summary, "status": "failed", "error": reason})
-        raise RunError(reason) from None
+        _failed_write(out_dir, summary, error)
     return summary
+
+
+def _draw(out_dir: Path, summary: dict, quiet: bool) -> None:
+    """The figures and report.html of a run that ended well."""
+    from .figures.plots import all_figures
+    from .results.report import write_report
+    try:
+        with announced(f"drawing the figures and report.html in {out_dir}", not quiet):
+            all_figures(out_dir)
+            write_report(out_dir)
+    except OSError as error:
+        _failed_write(out_dir, summary, error)
+
+
+def _failed_write(out_dir: Path, summary: dict, error: OSError) -> None:
+    """RunError for a write into `out_dir` that failed once results.csv was written
+    (summary.json then says so, if the disk takes it)."""
+    reason = f"cannot write into {out_dir}: {error.strerror or error} (results.csv is written)"
+    _try_summary(out_dir, {**summary, "status": "failed", "error": reason})
+    raise RunError(reason) from None
 
 
 def _as_written(values: dict, resolved: dict[str, float]) -> dict[str, str]:

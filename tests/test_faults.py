@@ -1,6 +1,7 @@
 """Nothing lost under faults, tried for real: two processes into one run folder, SIGTERM
-in the middle of a run, a run that fails where a good one was, and a full disk (a small
-tmpfs). Each test looks at what is on disk afterwards."""
+and Ctrl-C in the middle of a run or while its results are written, a run that fails
+where a good one was, and a full disk (a small tmpfs). Each test looks at what is on
+disk afterwards."""
 from __future__ import annotations
 
 import json
@@ -60,8 +61,7 @@ def test_sigterm_mid_run_keeps_what_was_simulated_and_cleans_up(fmu_dir, tmp_pat
     scratch.mkdir()
     child = start("run", "forward", "--stop-time", "3000", "--fmu-dir", str(fmu_dir), "--no-plots", "--quiet",
                   "--out", str(out), env={"TMPDIR": str(scratch)})
-    wait_for(out / ".lock")
-    time.sleep(3.0)
+    wait_for(out / f".rows.{child.pid}" / "0000.f64")           # stepping: its first rows are on disk
     child.send_signal(signal.SIGTERM)
     _, err = child.communicate(timeout=120)
     assert child.returncode == 143 and "terminated by SIGTERM" in err and "Traceback" not in err
@@ -70,6 +70,37 @@ def test_sigterm_mid_run_keeps_what_was_simulated_and_cleans_up(fmu_dir, tmp_pat
     last = float((out / "results.csv").read_text().splitlines()[-1].split(",")[0])
     assert last == pytest.approx(summary["simulated_time_s"])
     assert list(scratch.iterdir()) == [] and leftovers(out) == []
+
+
+def test_ctrl_c_mid_run_ends_it_as_interrupted_and_keeps_the_results(fmu_dir, tmp_path):
+    out = tmp_path / "run"
+    child = start("run", "trajectory", "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet", "--no-plots",
+                  "--stop-time", "7200")
+    wait_for(out / f".rows.{child.pid}" / "0000.f64")
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=120)
+    assert child.returncode == 130 and "interrupted by the user (Ctrl-C)" in err and "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and 0 < summary["simulated_time_s"] < 7200
+    lines = (out / "results.csv").read_text().splitlines()
+    assert float(lines[-1].split(",")[0]) == pytest.approx(summary["simulated_time_s"]) and len(lines) > 4000
+    assert leftovers(out) == []
+
+
+def test_ctrl_c_while_the_results_are_written_lets_them_finish(fmu_dir, tmp_path):
+    """Seen in CI: a Ctrl-C that came as the last rows were written (the run ended
+    sooner than the test had guessed) left no summary.json and exit 130."""
+    out = tmp_path / "run"
+    child = start("run", "trajectory", "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet", "--stop-time", "7200")
+    wait_for(out / f".results.{child.pid}.tmp.csv", timeout=300)     # the run has ended, results.csv is written
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=120)
+    assert child.returncode == 130 and err.count("\n") == 1 and "once the run had ended" in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["simulated_time_s"] == 7200 and summary["metrics"]
+    results = pd.read_csv(out / "results.csv")
+    assert len(results) == 72001 and results.iloc[-1, 0] == 7200
+    assert not list(out.glob("*.png")) and not (out / "report.html").exists() and leftovers(out) == []
 
 
 def test_sigkill_mid_run_leaves_nothing_in_the_temporary_folder_and_the_fmus_unpacked_once(fmu_dir, tmp_path):

@@ -5,10 +5,8 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -88,22 +86,6 @@ def test_an_unwritable_output_folder_is_refused(fmu_dir, tmp_path):
     blocker.write_text("x")
     done = cli("run", "forward", "--fmu-dir", str(fmu_dir), "--out", str(blocker / "run"))
     assert done.returncode == 2 and "output folder cannot be written" in done.stderr
-
-
-def test_ctrl_c_ends_the_run_as_interrupted_and_keeps_the_results(fmu_dir, tmp_path):
-    out = tmp_path / "run"
-    process = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "trajectory", "--fmu-dir",
-                                str(fmu_dir), "--out", str(out), "--quiet", "--no-plots", "--stop-time", "7200"],
-                               stderr=subprocess.PIPE, text=True, cwd=REPO)
-    time.sleep(6.0)                               # loading plus a few seconds of a 7200 s run
-    assert process.poll() is None
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=120)
-    assert process.returncode == 130 and "interrupted" in err
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted"
-    lines = (out / "results.csv").read_text().splitlines()
-    assert len(lines) > 2 and not any(".tmp" in p.name for p in out.iterdir())
 
 
 def test_the_gauss_markov_current_is_reproducible_and_its_seed_recorded(run_scenario):

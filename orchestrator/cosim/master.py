@@ -22,10 +22,9 @@ from __future__ import annotations
 
 import math
 import re
-import signal
-import threading
 import time
 from time import perf_counter
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -37,6 +36,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi1 import FMICallException, calloc, free
 
 from ..errors import RunError, UserError
+from ..stopping import StopRequests
 from ..hosts.guard import MARKER as GUARD_MARKER
 from ..scenario.files import COUPLINGS, Scenario
 from . import saved_state
@@ -328,9 +328,18 @@ class CoSimulation:
 
 
 def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
-             progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring."""
+             progress: Callable[[int, int], None] | None = None, stop: StopRequests | None = None) -> RunResult:
+    """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring. A stop
+    request (`stop`, or one of its own: stopping.py) ends the run between two steps as
+    "interrupted"."""
     options = options or RunOptions()
+    with nullcontext(stop) if stop is not None else StopRequests() as stop:
+        return _simulate(system, scenario, fmu_dir, options, progress, stop)
+
+
+def _simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions,
+              progress: Callable[[int, int], None] | None, stop: StopRequests) -> RunResult:
+    """simulate() with its stop requests installed."""
     load_start = time.perf_counter()
     sim = CoSimulation(system, scenario, fmu_dir, options)
     grid, instance_list = sim.grid, sim.instance_list
@@ -338,7 +347,6 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
     results = ResultRows(sim.columns, options.spool)
     status, error = "ok", None
     sim_start = load_start
-    stop = _InterruptFlag()
     try:
         sim.start()
         first_tick, save_at, print_of = _saved_state_plan(options, instance_list, system, grid.steps, sim.coupling,
@@ -374,11 +382,12 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
             raise
         status, error = "failed", f"{failure}; FMU messages: {_messages(instance_list)}"
     finally:
-        stop.restore()
         sim_end = time.perf_counter()
         sim.close()
-    if status == "failed" and results.count == 0:
+    if status != "ok" and results.count == 0:      # stopped before its first row
         results.discard()
+        if status == "interrupted":
+            raise KeyboardInterrupt
         raise RunError(error)
     return RunResult(columns=results.columns(), rows=results, units=sim.units,
                      status=status, error=error, steps=grid.steps, base_step=base,
@@ -411,34 +420,6 @@ def _saved_state_plan(options: RunOptions, instance_list, system: System, steps,
         raise UserError(f"--save-state: t = {save_at * base:g} s is before the resumed state's {first * base:g} s")
     return first, save_at, print_of
 
-
-class _InterruptFlag:
-    """Ctrl-C (SIGINT) and SIGTERM as a flag the stepping loop checks between steps, so that
-    a stopped run still writes what it simulated: a KeyboardInterrupt raised inside an
-    FMU's Python code would make pythonfmu report fmi2Fatal and leave the FMU unusable.
-    Installed only in the main thread (signals are delivered there)."""
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self) -> None:
-        self.requested: int | None = None         # the signal received
-        self.previous: dict = {}
-        if threading.current_thread() is threading.main_thread():
-            self.previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
-
-    def _handle(self, signum, frame) -> None:
-        self.requested = signum
-
-    def reason(self) -> str:
-        """Why the run stopped, for its summary."""
-        if self.requested == signal.SIGTERM:
-            return "terminated by SIGTERM"
-        return "interrupted by the user (Ctrl-C)"
-
-    def restore(self) -> None:
-        for signum, handler in self.previous.items():
-            signal.signal(signum, handler)
-        self.previous = {}
 
 
 def _initialise(inst: _Instance, origins: dict[str, str]) -> None:

@@ -35,6 +35,7 @@ from robofish.parameters import Current, Fish, Gait, InitialState, Servo, Thrust
 from robofish.propulsor import propulsor, turning_force
 
 from ..errors import RunError, UserError
+from ..stopping import StopRequests
 from ..hosts.fmu_builder import parameter_ranges
 from ..scenario.files import Scenario
 from ..scenario.units import unit_of_description
@@ -302,9 +303,12 @@ class Reference:
         return solution.y.T
 
 
-def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None) -> RunResult:
-    """Run `scenario` as one ODE; same result columns and RunResult as `master.simulate`."""
+def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions | None = None,
+                        stop: StopRequests | None = None) -> RunResult:
+    """Run `scenario` as one ODE; same result columns and RunResult as `master.simulate`
+    (a stop request, `stop`'s or Ctrl-C's, ends it between two controller or current samples)."""
     options = options or RunOptions()
+    stop = stop or StopRequests()
     if scenario.fmus:
         raise UserError(f"{next(iter(scenario.fmus.values()))[1]}: the monolithic reference runs the project's own "
                         "models; a scenario that swaps an FMU in runs as a co-simulation only")
@@ -324,6 +328,8 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     start, status, error = time.perf_counter(), "ok", None
     try:
         for k_a, k_b in zip(events[:-1], events[1:]):
+            if stop.requested:
+                raise KeyboardInterrupt
             if k_a % r_cur == 0 and k_a > 0:
                 model.sample_current(steps[cur_name])
             if k_a % r_ctrl == 0:
@@ -340,7 +346,7 @@ def simulate_monolithic(system: System, scenario: Scenario, options: RunOptions 
     except RunError as failure:
         status, error = "failed", str(failure)
     except KeyboardInterrupt:
-        status, error = "interrupted", "interrupted by the user (Ctrl-C)"
+        status, error = "interrupted", stop.reason()
     data = np.array(rows, dtype=float).reshape(len(rows), len(columns))
     return RunResult(columns=result_columns(np.array(times) * base, data, columns), units=units, status=status,
                      error=error, steps=steps, base_step=base,

@@ -19,7 +19,7 @@ from robofish.kinematics import rotation_matrix
 
 from ..figures import fishdraw
 from ..figures.animate import frames_of
-from ..errors import RunError, UserError
+from ..errors import Interrupted, RunError, UserError
 from ..cosim.plan import RunOptions
 from ..results.folder import atomic_write, read_results
 from ..run import execute
@@ -76,6 +76,10 @@ def main(run_dir: str) -> int:
             text = json.dumps(animation(run_dir))
             atomic_write(run_dir / "animation.json", lambda tmp: tmp.write_text(text))
         return 0 if summary["status"] == "ok" else 1
+    except Interrupted as error:            # cancelled while its results were written: they are kept
+        return error.exit_code
+    except KeyboardInterrupt:               # cancelled before its first step (summary.json says so)
+        return 1
     except (UserError, RunError) as error:
         text = json.dumps({"status": "failed", "error": str(error)})
         atomic_write(run_dir / "summary.json", lambda tmp: tmp.write_text(text))
