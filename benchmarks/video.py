@@ -1,7 +1,8 @@
 """Video-analysis benchmark: `python benchmarks/video.py [--seconds 30]`.
 
 Simulates the turning circle (so that the fish stays in view), renders a 640x480,
-25 fps top-view video of its steady turn (noise, texture and a lighting drift) and times `orchestrator analyze-video` on it in a fresh
+25 fps top-view video of its steady turn (noise, texture and a lighting drift) and times
+`orchestrator analyze-video --tail jointed` on it in a fresh
 process (start-up included), against the video's own duration. Then frames a second of
 the analysis itself (in this process, start-up excluded) on synthetic footage of a
 swimming fish at high frame rates (orchestrator.video.synthetic): 1024x1024 at 250
@@ -37,7 +38,7 @@ def run(seconds: float) -> dict:
     render_s = time.perf_counter() - start
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "orchestrator.cli", "analyze-video", str(video), "--out",
-                    str(work / "analysis"), "--scale", str(truth["scale_px_per_m"])], check=True,
+                    str(work / "analysis"), "--scale", str(truth["scale_px_per_m"]), "--tail", "jointed"], check=True,
                    capture_output=True)
     analyze_s = time.perf_counter() - start
     kinematics = json.loads((work / "analysis" / "kinematics.json").read_text())

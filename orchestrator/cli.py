@@ -8,7 +8,7 @@
     orchestrator animate RUN_DIR [--view top|3d] [--format gif|mp4] [--fps F]
     orchestrator list
     orchestrator analyze-video VIDEO [--out DIR] [--fps F] [--scale PX_PER_M] [--roi x,y,w,h]
-                               [--pivot-fraction P] [--preparation auto|free|head-fixed]
+                               [--pivot-fraction P] [--tail smooth|jointed] [--preparation auto|free|head-fixed]
                                [--emit-scenario FILE.csv] [--overlay-video]
     orchestrator render-video RUN_DIR [--out FILE] [--size WxH] [--scale PX_PER_M] [--noise S] ...
     orchestrator sweep SCENARIO.csv [--grid INST.VAR=START:STOP:N]... [--random INST.VAR=DIST]...
@@ -203,7 +203,8 @@ def command_analyze_video(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     out = Path(args.out) if args.out else Path("runs") / "video" / Path(args.video.rstrip("/")).stem.replace("*", "")
     settings = Settings(head_fraction=args.head_fraction, pivot_fraction=args.pivot_fraction,
-                        head_fixed={"auto": None, "free": False, "head-fixed": True}[args.preparation])
+                        head_fixed={"auto": None, "free": False, "head-fixed": True}[args.preparation],
+                        tail=args.tail)
     for name, value in (("--head-fraction", args.head_fraction), ("--pivot-fraction", args.pivot_fraction)):
         if value is not None and not 0 < value < 1:
             raise UserError(f"{name} must be a fraction of the length between 0 and 1, got {value:g}")
@@ -459,6 +460,9 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--pivot-fraction", type=float, default=None,
                        help="where the tail angle is measured from [fraction of length] "
                             "(default: the bending point found in the footage)")
+    video.add_argument("--tail", choices=("smooth", "jointed"), default="smooth",
+                       help="how the body bends, for finding the bending point: smooth (a fish, the default) or "
+                            "jointed (a robot's tail links: the bending point is its first joint)")
     video.add_argument("--preparation", choices=("auto", "free", "head-fixed"), default="auto",
                        help="free-swimming or head-restrained fish (default: head-fixed when the snout keeps still)")
     video.add_argument("--emit-scenario", help="write a scenario CSV driving the virtual fish as measured")

@@ -8,15 +8,12 @@ bending point found) and bending point. The tests hold four of these fish
 (tests/test_video_fish.py); this is the wider set, among them the ones the analysis still
 gets more than 3 deg wrong (docs/video.md says which and why). The first set, with the
 tests' four fish and the robot's rendered footage, was used to choose the bending-point
-estimator's two thresholds (kinematics.bending_point); the second (`held out`) was drawn
+estimator's two thresholds (kinematics.GROWTH); the second (`held out`) was drawn
 afterwards and checked once. Writes only into a temporary folder.
 """
 from __future__ import annotations
 
-import argparse
 import sys
-import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -25,6 +22,7 @@ sys.path.insert(0, str(HERE.parent))
 from orchestrator.video.analyze import analyze  # noqa: E402
 from orchestrator.video.render import Look, write_video  # noqa: E402
 from orchestrator.video.synthetic import Swimmer, frames, truth  # noqa: E402
+from parallel_tables import print_tables  # noqa: E402
 
 CHOSEN_ON = {
     "tail 53 %, forked, 100 px, 50 fps": Swimmer(
@@ -83,17 +81,11 @@ def recover(item: tuple[str, str, Swimmer, str]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--jobs", type=int, default=2, help="clips analysed at once")
-    args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as folder:
-        for title, fish_set in (("chosen on", CHOSEN_ON), ("held out", HELD_OUT)):
-            print(f"\n{title}:\n\n| fish | true f [Hz] | measured | true angle [deg] | measured (error) | "
-                  "bending point (true) |\n| --- | --- | --- | --- | --- | --- |")
-            with ProcessPoolExecutor(args.jobs) as pool:
-                items = [(f"{title[0]}{k}", name, fish, folder) for k, (name, fish) in enumerate(fish_set.items())]
-                for row in pool.map(recover, items):
-                    print(row, flush=True)
+    print_tables(__doc__.splitlines()[0], lambda folder: [
+        (title, [(f"{title[0]}{k}", name, fish, folder) for k, (name, fish) in enumerate(fish_set.items())])
+        for title, fish_set in (("chosen on", CHOSEN_ON), ("held out", HELD_OUT))],
+        "| fish | true f [Hz] | measured | true angle [deg] | measured (error) | bending point (true) |\n"
+        "| --- | --- | --- | --- | --- | --- |", recover)
 
 
 if __name__ == "__main__":

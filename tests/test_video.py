@@ -31,9 +31,9 @@ START = 2.0      # s: after the tail's start-up
 ROBOT_JOINT = 2.0 / 3.0     # the default robot's first tail joint [fraction of the length]
 
 
-def _scenario(path, frequency, angle, stop):
+def _scenario(path, frequency, angle, stop, parameters=""):
     path.write_text(f"# stop_time = {stop}\n# output_interval = 0.01\n# controller.mode = 3\n# metrics = forward\n"
-                    "time [s],controller.frequency [Hz],controller.undulation_angle [deg]\n"
+                    f"{parameters}time [s],controller.frequency [Hz],controller.undulation_angle [deg]\n"
                     f"0,{frequency},{angle}\n")
     return path
 
@@ -66,8 +66,8 @@ def _duration(run_dir, frequency):
 def test_analysis_recovers_frequency_and_undulation_angle(swim_run, tmp_path, frequency, angle, look):
     run_dir = swim_run(frequency, angle)
     video, truth = render_video(run_dir, tmp_path / "footage.mp4", Look(**look), START, _duration(run_dir, frequency))
-    # the robot's first joint (its rigid hull's skeleton bends toward the tail: the bending
-    # point found in its footage is not the joint, so it is given, as --pivot-fraction does)
+    # the robot's first joint given, as --pivot-fraction does (found as a smooth tail's, the
+    # bending point comes out 0.05-0.10 early; found as a jointed tail's: the test below)
     report = analyze(str(video), tmp_path / "analysis", scale=truth["scale_px_per_m"],
                      settings=Settings(pivot_fraction=ROBOT_JOINT))
     print(f"{frequency} Hz {angle} deg {look}: frequency {report['tail_beat_frequency_hz']:.3f} "
@@ -79,6 +79,28 @@ def test_analysis_recovers_frequency_and_undulation_angle(swim_run, tmp_path, fr
     # core; now 0.1-2.3 deg, the largest at 80 deg through noise, blur and a lighting drift on a 61 px fish)
     assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 3.0
     assert report["frames_with_fish"] == report["frames"]
+
+
+# (frequency [Hz], angle [deg], look, hull behind the nose [m], its first joint [fraction of the length]):
+# the default robot in one of the looks above (58 px long: its bending point found as a smooth tail's was
+# 0.581, the angle 47.1 deg against 58.9) and a shorter hull, whose joint is not where the default's is
+JOINTED = [(2.0, 60, dict(noise=6, texture=12), 0.23, 0.30 / 0.45), (1.0, 50, dict(noise=4), 0.18, 0.25 / 0.40)]
+
+
+@pytest.mark.parametrize("frequency,angle,look,hull,joint", JOINTED, ids=["default robot", "short hull"])
+def test_a_jointed_tail_is_measured_from_the_first_joint_found(swim_run, fmu_dir, tmp_path, frequency, angle, look,
+                                                              hull, joint):
+    if hull == 0.23:
+        run_dir = swim_run(frequency, angle)
+    else:
+        run_dir = tmp_path / "run"
+        assert main(["run", str(_scenario(tmp_path / "swim.csv", frequency, angle, 30, f"# *.body_length = {hull}\n")),
+                     "--out", str(run_dir), "--fmu-dir", str(fmu_dir), "--quiet", "--no-plots"]) == 0
+    video, truth = render_video(run_dir, tmp_path / "footage.mp4", Look(**look), START, _duration(run_dir, frequency))
+    report = analyze(str(video), tmp_path / "analysis", settings=Settings(tail="jointed"))
+    # measured: bending points 0.673 and 0.639, angles 1.0 and 2.7 deg high (docs/video.md)
+    assert abs(report["bending_point_fraction"] - joint) <= 0.03 and report["settings"]["tail"] == "jointed"
+    assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 3.0
 
 
 def test_outputs_image_sequence_and_emitted_scenario(swim_run, tmp_path, fmu_dir):

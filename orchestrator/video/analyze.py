@@ -51,6 +51,7 @@ class Settings:
     head_fraction: float | None = None   # the front taken as rigid for the body axis (0.8 x the bending point)
     pivot_fraction: float | None = None  # where the tail angle is measured from (the bending point found)
     head_fixed: bool | None = None       # a head-restrained preparation (the snout keeps still)
+    tail: str = "smooth"                 # how it bends: smooth (a fish) or jointed (a robot's links; kinematics.GROWTH)
     background_window_s: float = 10.0
 
 
@@ -178,7 +179,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         "fps": footage.fps, "duration_s": footage.count / footage.fps,
         "frame_size_px": [footage.width, footage.height], "roi_px": list(roi) if roi else None,
         "preparation": "head-fixed" if head_fixed else "free-swimming",
-        "settings": {"head_fraction": head_fraction, "pivot_fraction": pivot,
+        "settings": {"head_fraction": head_fraction, "pivot_fraction": pivot, "tail": settings.tail,
                      "background_window_s": settings.background_window_s},
         "bending_point_fraction": pivot_found,
         "bending_point_envelope_px": [float(v) for v in envelope],
@@ -258,7 +259,7 @@ def _bending(result: Track, lines, valid: list[int], length: float, settings: Se
         ahead = float(np.median([m.snout_ahead for m in ms]))       # one snout for every frame's slices
         sections = np.array([cross_sections(result.masks[valid[k]].pixels(), ms[k], ahead, length, count)
                              for k in active])
-        pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, count))
+        pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, count), settings.tail)
         fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),
                                                           MIN_HEAD_FRACTION, MAX_HEAD_FRACTION))
         if abs(fitting - head_fraction) < 0.02:

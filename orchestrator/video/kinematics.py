@@ -303,30 +303,45 @@ def recoil_pivot(points: np.ndarray, forward: np.ndarray, spans: list[tuple[int,
     return float((k + shift) / (len(envelope) - 1)), envelope
 
 
-def bending_point(lateral: np.ndarray, arc: np.ndarray, powers=(1.0, 2.0), rise: float = 3.0,
-                  onset: float = 0.2) -> tuple[float, np.ndarray]:
+# How the growth of the lateral motion behind the bending point is fitted, per kind of
+# tail: (its start, in noise levels and of the way to the envelope's peak; its end, of
+# that way; the powers q tried).
+GROWTH = {
+    # a fish: the onset only (further back the wave, and the oblique cut through a wide fin,
+    # change the growth); chosen on scripts/video_recovery.py's first set, checked on its second
+    "smooth": (3.0, 0.0, 0.2, (1.0, 2.0)),
+    # a robot's links: behind the joint's knee, where the front corner of the turned first
+    # link wobbles at about three times the noise just ahead of the joint and a square law
+    # from far in front fits as well as the links' linear swing; chosen on the tests' eight
+    # looks of the default robot (tests/test_video.py), checked on six others (docs/video.md)
+    "jointed": (3.0, 0.1, 0.4, (1.0,)),
+}
+
+
+def bending_point(lateral: np.ndarray, arc: np.ndarray, tail: str = "smooth") -> tuple[float, np.ndarray]:
     """Where the body starts to bend [fraction of the length], and the envelope: the
     standard deviation over the frames of the body's lateral position relative to the
     head's axis, `lateral` (frames, points; NaN ignored) at fractions `arc`.
     The noise is the envelope's median in front of where it first doubles its least
     (independent, it adds in variance: the bend's own motion is sqrt(e^2 - noise^2));
     that motion is fitted by least squares as d (s - p)^q over p (steps of 0.0025 L, in
-    front of the window) and q in `powers` (a joint swings linearly from it, a body that
-    starts to bend smoothly as the square), on the onset only: from the first point
-    behind the least that stands `rise` times above the noise (a little above it, the
-    end of a rigid hull or the front corner of a turned tail link wobbles) to the first
-    past `onset` of the way to the envelope's peak (further back the wave, and the
-    oblique cut through a wide fin, change the growth). The growth is extrapolated back
-    to where it starts, which the noise hides."""
+    front of the window) and q (a joint swings linearly from it, a body that starts to
+    bend smoothly as the square) over a window behind the least (GROWTH[tail]): from the
+    first point that stands some times above the noise (a little above it, the end of a
+    rigid hull or the front corner of a turned tail link wobbles) and some of the way to
+    the envelope's peak, to the first past a larger part of that way. The growth is
+    extrapolated back to where it starts, which the noise hides."""
+    rise, start, end, powers = GROWTH[tail]
     envelope = np.nan_to_num(np.nanstd(lateral, axis=0))
     least = int(np.argmin(envelope[:int(0.9 * len(envelope))]))
     doubled = least + int(np.argmax(envelope[least:] > 2 * envelope[least]))
     noise = float(np.median(envelope[least:max(doubled, least + 1)]))
-    above = envelope[least:] > rise * noise
+    way = float(envelope.max()) - noise
+    above = envelope[least:] > max(rise * noise, noise + start * way)
     if not above.any():
         return float(arc[least]), envelope
     first = least + int(np.argmax(above))
-    past = envelope[first + 1:] > noise + onset * (float(envelope.max()) - noise)
+    past = envelope[first + 1:] > noise + end * way
     last = first + 1 + int(np.argmax(past)) if past.any() else len(envelope) - 1
     arc_fit = arc[first:last + 1]
     motion = np.sqrt(np.maximum(envelope[first:last + 1] ** 2 - noise ** 2, 0.0))
