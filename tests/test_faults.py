@@ -44,15 +44,15 @@ def leftovers(folder: Path) -> list[str]:
 def test_a_second_run_into_a_busy_folder_is_refused_and_the_first_is_whole(fmu_dir, tmp_path):
     out = tmp_path / "run"
     common = ("--fmu-dir", str(fmu_dir), "--no-plots", "--quiet", "--out", str(out))
-    first = start("run", "forward", "--stop-time", "300", *common)
+    first = start("run", "forward", "--stop-time", "3000", *common)      # 10 s here: still running when the second comes
     wait_for(out / ".lock")
     code, err = run("run", "zigzag", *common)
     first_out, first_err = first.communicate(timeout=600)
     assert code == 2 and err.count("\n") == 1 and "another run (process" in err and str(first.pid) in err
     assert first.returncode == 0, first_err
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "ok" and summary["scenario"]["name"] == "forward" and summary["stop_time_s"] == 300
-    assert (out / "results.csv").read_text().splitlines()[-1].startswith("300,")
+    assert summary["status"] == "ok" and summary["scenario"]["name"] == "forward" and summary["stop_time_s"] == 3000
+    assert (out / "results.csv").read_text().splitlines()[-1].startswith("3000,")
     assert leftovers(out) == []
 
 

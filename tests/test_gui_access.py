@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -107,17 +108,25 @@ def test_runs_beyond_the_limit_wait_in_a_queue_and_beyond_the_queue_are_refused(
         assert request(url, "GET", f"/api/runs/{first}")[1]["status"] == "cancelled"
 
 
-def gui(*args: str, wait: float | None = None):
-    """(exit code or None if still running after `wait` s, stderr's first line) of `orchestrator gui`."""
+def gui(*args: str, until: str | None = None):
+    """(exit code, stdout, stderr) of `orchestrator gui`; with `until`, the server is
+    stopped by Ctrl-C once a line of its stdout holds that text (exit code None then)."""
     child = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "gui", *args], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    if wait is None:
+    if until is None:
         out, err = child.communicate(timeout=120)
         return child.returncode, out, err
-    time.sleep(wait)
+    watchdog = threading.Timer(120, child.kill)          # a server that never says it listens
+    watchdog.start()
+    lines = []
+    for line in child.stdout:
+        lines.append(line)
+        if until in line:
+            break
+    watchdog.cancel()
     child.send_signal(signal.SIGINT)
     out, err = child.communicate(timeout=60)
-    return None, out, err
+    return None, "".join(lines) + out, err
 
 
 def test_bad_ports_are_one_line_and_nothing_is_announced(fmu_dir):
@@ -132,7 +141,8 @@ def test_bad_ports_are_one_line_and_nothing_is_announced(fmu_dir):
 
 
 def test_an_open_address_is_announced_with_a_warning(fmu_dir):
-    _, out, err = gui("--host", "0.0.0.0", "--port", str(free_port()), "--fmu-dir", str(fmu_dir), wait=4.0)
+    _, out, err = gui("--host", "0.0.0.0", "--port", str(free_port()), "--fmu-dir", str(fmu_dir),
+                      until="RoboFish fish designer on")
     assert "warning: --host 0.0.0.0 opens the designer to every machine" in err
     assert "RoboFish fish designer on http://0.0.0.0:" in out
 

@@ -27,8 +27,9 @@ def test_a_long_wait_is_announced_with_its_time():
 
 
 def test_a_short_wait_a_pipe_or_quiet_say_nothing():
-    for stream, enabled, wait in ((Terminal(), True, 0.0), (io.StringIO(), True, 0.3), (Terminal(), False, 0.3)):
-        with announced("building", enabled, stream=stream, after=0.05):
+    for stream, enabled, wait, after in ((Terminal(), True, 0.0, 5.0), (io.StringIO(), True, 0.3, 0.05),
+                                         (Terminal(), False, 0.3, 0.05)):
+        with announced("building", enabled, stream=stream, after=after):
             time.sleep(wait)
         assert stream.getvalue() == ""
 
