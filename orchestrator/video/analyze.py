@@ -385,6 +385,8 @@ def emit_scenario(path: Path, report: dict, source: str, fish_length_m: float | 
         raise UserError(f"the measured undulation angle {angle:.1f} deg cannot drive the model (0-90 deg)")
     lines = [f"# RoboFish scenario from the video {source}",
              f"# description = Forward swimming at the measured {frequency:.3f} Hz and {angle:.1f} deg",
+             f"# the undulation angle measured from {report['settings']['pivot_fraction']:.3f} of the length "
+             f"({report['settings']['tail']} tail)",
              "# stop_time = 60", "# controller.mode = 3", "# metrics = forward"]
     if fish_length_m is not None:
         model = Fish()
