@@ -82,8 +82,8 @@ def test_analysis_recovers_frequency_and_undulation_angle(swim_run, tmp_path, fr
 
 
 # (frequency [Hz], angle [deg], look, hull behind the nose [m], its first joint [fraction of the length]):
-# the default robot in one of the looks above (58 px long: its bending point found as a smooth tail's was
-# 0.581, the angle 47.1 deg against 58.9) and a shorter hull, whose joint is not where the default's is
+# the default robot in one of the looks above (59 px long: its bending point found as a smooth tail's is
+# 0.538, the angle 42.6 deg against 58.9) and a shorter hull, whose joint is not where the default's is
 JOINTED = [(2.0, 60, dict(noise=6, texture=12), 0.23, 0.30 / 0.45), (1.0, 50, dict(noise=4), 0.18, 0.25 / 0.40)]
 
 
@@ -98,7 +98,7 @@ def test_a_jointed_tail_is_measured_from_the_first_joint_found(swim_run, fmu_dir
                      "--out", str(run_dir), "--fmu-dir", str(fmu_dir), "--quiet", "--no-plots"]) == 0
     video, truth = render_video(run_dir, tmp_path / "footage.mp4", Look(**look), START, _duration(run_dir, frequency))
     report = analyze(str(video), tmp_path / "analysis", settings=Settings(tail="jointed"))
-    # measured: bending points 0.673 and 0.639, angles 1.0 and 2.7 deg high (docs/video.md)
+    # measured: bending points 0.668 and 0.640, angles 0.2 and 2.8 deg high (docs/video.md)
     assert abs(report["bending_point_fraction"] - joint) <= 0.03 and report["settings"]["tail"] == "jointed"
     assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 3.0
 
@@ -111,12 +111,12 @@ def test_outputs_image_sequence_and_emitted_scenario(swim_run, tmp_path, fmu_dir
     out = tmp_path / "analysis"
     scenario = tmp_path / "from_video.csv"
     code = main(["analyze-video", str(frames / "*.png"), "--fps", "25", "--scale", str(truth["scale_px_per_m"]),
-                 "--out", str(out), "--emit-scenario", str(scenario)])
+                 "--tail", "jointed", "--out", str(out), "--emit-scenario", str(scenario)])
     assert code == 0
     report = json.loads((out / "kinematics.json").read_text())
     # the bending point is found in the footage at the robot's first joint, and the emitted scenario's
-    # undulation angle measured from there (0.605 and 40.0 deg against 45.1 before the midline was found
-    # on the fish's core; 0.672 and 45.6 since)
+    # undulation angle measured from there: 0.676 and 46.2 deg against 45.1 (found as a smooth tail's,
+    # about 0.54 and 32 deg)
     assert abs(report["bending_point_fraction"] - ROBOT_JOINT) <= 0.03
     assert abs(report["undulation_angle_deg"] - truth["undulation_angle_deg"]) <= 3.0
     for key in ("tail_beat_frequency_hz", "undulation_angle_deg", "tail_amplitude_px", "tail_amplitude_m",

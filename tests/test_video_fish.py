@@ -34,15 +34,14 @@ CASES = {
         look=Look(fps=30, noise=4, texture=8)),
 }
 
-ANGLE_TOLERANCE = 3.0      # deg, the bound: measured errors 0.0-1.1 deg (docs/video.md's table)
-PIVOT_TOLERANCE = 0.03     # of the length: measured 0.003-0.014
+ANGLE_TOLERANCE = 3.0      # deg, the bound: measured errors 0.1-2.3 deg (docs/video.md's table)
+PIVOT_TOLERANCE = 0.03     # of the length: measured 0.001-0.006
 # The known limit (docs/video.md): a tail that bends only from 75 % and ends in a forked fin turned
-# up to 64 deg: measured 81.0 deg against 68.4, the bending point 0.833 against 0.819 (2 px late on a
-# 20 px chord from the bending point to the fork, where the envelope's onset holds two slices before
-# the fin; with the true bending point 6.8 deg high). Before the synthetic fin was drawn along the
-# centre line's own direction (it was drawn along the tangent averaged over the last body segment, up
-# to 13 deg less turned than its truth), this case measured 71.6.
-TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (15.0, 0.03)}    # (angle [deg], bending point [1])
+# up to 64 deg: measured 74.6 deg against 68.4 with the bending point found at 0.818 against 0.819
+# (the chord from there to the fork is 20 px, and the midline puts the fork 1.4 px past its place,
+# where the core fills the V's apex, and runs up to a pixel inside the bend). It was 81.0 deg with the
+# bending point at 0.833 when the envelope was taken from the mask rather than the core.
+TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (7.0, 0.03)}    # (angle [deg], bending point [1])
 
 
 @pytest.fixture(scope="module")

@@ -248,7 +248,9 @@ def _bending(result: Track, lines, valid: list[int], length: float, settings: Se
     signal, the bouts, the head fraction used and the bending point with its envelope:
     the head's axis from in front of the bending point, found with that axis (from
     MAX_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02); the
-    body's slices cut from the median midline `length` [px]."""
+    body's slices cut from the median midline `length` [px] through the fish's core (the
+    mask's fringe, a pixel or two wider, carries a turned fin's blurred lobes forward into
+    the slices in front of the fin)."""
     head_fraction = settings.head_fraction or MAX_HEAD_FRACTION
     count = slice_count(length)
     for _ in range(3):
@@ -257,7 +259,7 @@ def _bending(result: Track, lines, valid: list[int], length: float, settings: Se
         spans = beat_spans(tip, fps)
         active = np.concatenate([np.arange(first, last) for first, last in spans])
         ahead = float(np.median([m.snout_ahead for m in ms]))       # one snout for every frame's slices
-        sections = np.array([cross_sections(result.masks[valid[k]].pixels(), ms[k], ahead, length, count)
+        sections = np.array([cross_sections(result.masks[valid[k]].core_pixels(), ms[k], ahead, length, count)
                              for k in active])
         pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, count), settings.tail)
         fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),

@@ -313,7 +313,8 @@ GROWTH = {
     # a robot's links: behind the joint's knee, where the front corner of the turned first
     # link wobbles at about three times the noise just ahead of the joint and a square law
     # from far in front fits as well as the links' linear swing; chosen on the tests' eight
-    # looks of the default robot (tests/test_video.py), checked on six others (docs/video.md)
+    # looks of the default robot (tests/test_video.py, the mask's envelope then), checked on
+    # six others (scripts/video_robot.py, docs/video.md)
     "jointed": (3.0, 0.1, 0.4, (1.0,)),
 }
 

@@ -61,6 +61,11 @@ class Blob:
         ys, xs = np.nonzero(self.crop)
         return np.column_stack([xs + self.x0, ys + self.y0]).astype(float)
 
+    def core_pixels(self) -> np.ndarray:
+        """(n, 2) frame coordinates (x, y) of the pixels of the fish's core."""
+        ys, xs = np.nonzero(self.core)
+        return np.column_stack([xs + self.x0, ys + self.y0]).astype(float)
+
     def values(self, image: np.ndarray) -> np.ndarray:
         """The pixels of a frame-sized `image` that the fish covers."""
         h, w = self.crop.shape
