@@ -5,6 +5,7 @@ from the geometry (orchestrator.video.synthetic), not from the images."""
 from __future__ import annotations
 
 import itertools
+import math
 import json
 
 import numpy as np
@@ -16,7 +17,9 @@ from orchestrator.video.analyze import analyze
 from orchestrator.video.bouts import find_bouts
 from orchestrator.video.frames import prefetched
 from orchestrator.video.kinematics import bending_point
+from orchestrator.video.midline import Midline, tip_at_half_contrast
 from orchestrator.video.render import Look, write_video
+from orchestrator.video.segment import Blob
 from orchestrator.video.synthetic import FIN, Swimmer, centre_line, frames, outline, tip_arc, truth
 
 CASES = {
@@ -34,14 +37,14 @@ CASES = {
         look=Look(fps=30, noise=4, texture=8)),
 }
 
-ANGLE_TOLERANCE = 3.0      # deg, the issue's bound: measured errors 0.1-2.3 deg (docs/video.md's table)
-PIVOT_TOLERANCE = 0.03     # of the length: measured 0.001-0.006
+ANGLE_TOLERANCE = 3.0      # deg, the issue's bound: measured errors 0.0-1.4 deg (docs/video.md's table)
+PIVOT_TOLERANCE = 0.03     # of the length: measured 0.002-0.003
 # The known limit (docs/video.md): a tail that bends only from 75 % and ends in a forked fin turned
-# up to 64 deg: measured 74.6 deg against 68.4 with the bending point found at 0.818 against 0.819
-# (the chord from there to the fork is 20 px, and the midline puts the fork 1.4 px past its place,
-# where the core fills the V's apex, and runs up to a pixel inside the bend). It was 81.0 deg with the
-# bending point at 0.833 when the envelope was taken from the mask rather than the core.
-TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (7.0, 0.03)}    # (angle [deg], bending point [1])
+# up to 64 deg: measured 72.6 deg against 68.4 with the bending point found at 0.814 against 0.819 (the
+# chord from there to the fork is 20 px, where a pixel is 3 deg, and the midline runs up to a pixel
+# inside the bend). It was 81.0 deg with the bending point at 0.833 when the envelope was taken from the
+# mask rather than the core, 74.6 before the tail's tip was moved to the outline's half contrast.
+TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (6.0, 0.03)}    # (angle [deg], bending point [1])
 
 
 @pytest.fixture(scope="module")
@@ -172,6 +175,31 @@ def test_bending_point_and_bouts_on_exact_signals():
     spans = find_bouts(signal, 4.0, 100.0)
     assert [(round(a / 100, 1), round(b / 100, 1)) for a, b in spans] == [(1.0, 2.5), (4.0, 5.0)]
     assert find_bouts(10 * np.sin(2 * np.pi * 4 * t), 4.0, 100.0) == [(0, len(t))]
+
+
+def _blurred_bar(width: int) -> Blob:
+    """A dark bar `width` px wide along y = 10 px, ending at x = 40 px, blurred (sigma 1.2
+    px); pixel centres at whole coordinates, as the analysis samples them."""
+    x = np.arange(60.0)
+    profile = 0.5 * (1 - np.vectorize(math.erf)((x - 40.0) / (1.2 * math.sqrt(2))))
+    across = np.zeros(20)
+    across[10 - width // 2:10 - width // 2 + width] = 1.0
+    kernel = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)
+    image = np.outer(np.convolve(across, kernel / kernel.sum(), "same"), profile)
+    shade = np.clip(255 * image / image.max(), 0, 255).astype(np.uint8)
+    return Blob(0, 0, (shade > 0).astype(np.uint8), (shade > 0.3 * 255).astype(np.uint8), shade)
+
+
+def test_the_tail_tip_moves_back_to_the_outlines_half_contrast():
+    """A trailing edge: the tip at half the contrast, not where the blur has fallen to 30 %
+    (the core's outline); never forward; a tail that ends in a point (2 px wide) kept."""
+    outer = 40.0 + 1.2 * math.sqrt(2) * 0.3708                     # where the blur falls to 30 %: 40.63 px
+
+    def line(end: float) -> Midline:
+        return Midline(np.column_stack([np.linspace(10.0, end, 21), np.full(21, 10.0)]), np.full(21, 6.0))
+    assert tip_at_half_contrast(line(outer), _blurred_bar(6)).points[-1] == pytest.approx([40.0, 10.0], abs=0.2)
+    assert tip_at_half_contrast(line(37.0), _blurred_bar(6)).points[-1] == pytest.approx([37.0, 10.0])
+    assert tip_at_half_contrast(line(outer), _blurred_bar(2)).points[-1] == pytest.approx([outer, 10.0])
 
 
 def test_read_ahead_keeps_order_hands_on_errors_and_stops():

@@ -29,7 +29,7 @@ from .figures import STILLS, Still
 from .frames import Footage, open_footage, prefetched
 from .bouts import MIN_CYCLES, Bout, beat_spans, bout_figures
 from .kinematics import bending_point, cross_sections, measure, recoil_pivot, repivot, slice_count, swimming_speed
-from .midline import Midline, find_midline, head_first_score
+from .midline import Midline, find_midline, head_first_score, tip_at_half_contrast
 from .segment import Blob, Finder, background_model
 
 POINTS = 21
@@ -152,7 +152,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     footage = open_footage(source, fps)
     _check(footage, source, scale, roi, max_pixels)
     result = track(footage, roi, settings)
-    lines = orient(result.lines)
+    lines = [None if line is None else tip_at_half_contrast(line, result.masks[i])
+             for i, line in enumerate(orient(result.lines))]
     valid = [i for i, line in enumerate(lines) if line is not None]
     times = np.array(valid, dtype=float) / footage.fps
     length_px = float(np.median([lines[i].length for i in valid]))

@@ -4,7 +4,7 @@ continued straight to the outline: a skeleton forks into the lobes of a forked f
 wanders at a blunt snout, while the continuation of the body's own line meets the
 fin's centre, the fork, and the snout's tip; smoothed and resampled by arc length; the
 local width from the distance transform (used to tell the head, the wider end, from
-the tail)."""
+the tail); once the head is known, the tail's tip moved to the outline's half contrast."""
 from __future__ import annotations
 
 import functools
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.ndimage import map_coordinates
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from skimage.morphology import skeletonize
@@ -21,6 +22,7 @@ from .segment import Blob
 TRIM = 0.02     # of the skeleton's path cut at an end without a fork
 END = 0.25      # of the skeleton's path at each end where a fork is cut off
 NOTCH_DEPTH = 1.5   # px: the least depth of a notch in the outline a midline may end in
+EDGE_WIDTH = 4.0    # px: the least width just inside the tail's tip of an edge, not a point
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
@@ -147,6 +149,39 @@ def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     r = np.clip(np.round(rc[:, 0]).astype(int), 0, crop.shape[0] - 1)
     c = np.clip(np.round(rc[:, 1]).astype(int), 0, crop.shape[1] - 1)
     return Midline(np.column_stack([rc[:, 1] + x0, rc[:, 0] + y0]), 2.0 * distance[r, c])
+
+
+def tip_at_half_contrast(line: Midline, blob: Blob, span: float = 3.0, most: float = 2.0) -> Midline:
+    """The head-first midline with its tail tip moved back along the tail's end direction
+    to where the fish's shade (segment.Blob.shade) falls to half its peak over the last
+    `span` px, by at most `most` px: the core's outline, at a lower level, lies out in the
+    blurred edge (and fills the apex of a forked fin's V), 1.4-1.8 px past the fork of
+    the synthetic fish (tests/test_video_fish.py). Only where the tail ends in an edge
+    (a fin's trailing edge or fork, EDGE_WIDTH wide just inside the tip), not in a
+    point (a robot's tapered tail, a larva's fin fold), whose half-contrast point lies
+    well inside it; never forward, where a lobe may run on."""
+    points = line.points
+    end = points[-1]
+    direction = end - points[-2]
+    direction = direction / max(float(np.linalg.norm(direction)), 1e-9)
+    across = np.array([-direction[1], direction[0]])
+    steps = np.arange(-2 * span, 2 * span + 1) * 0.5
+    shade = blob.shade.astype(float)
+
+    def sampled(points_xy: np.ndarray) -> np.ndarray:
+        return map_coordinates(shade, (points_xy - [blob.x0, blob.y0])[:, ::-1].T, order=1, mode="constant")
+    along = sampled(end + steps[:, None] * direction)
+    peak = int(np.argmax(np.where(steps <= 0, along, -1.0)))
+    half = 0.5 * along[peak]
+    below = np.nonzero(along[peak:] < half)[0]
+    inside = sampled(end - span / 2 * direction + np.arange(-12, 13)[:, None] * 0.5 * across)
+    if not len(below) or 0.5 * np.count_nonzero(inside >= half) < EDGE_WIDTH:
+        return line
+    k = peak + int(below[0])
+    edge = steps[k - 1] + 0.5 * (along[k - 1] - half) / (along[k - 1] - along[k])
+    moved = points.copy()
+    moved[-1] = end + min(max(edge, -most), 0.0) * direction
+    return Midline(moved, line.width)
 
 
 def head_first_score(line: Midline) -> float:

@@ -49,12 +49,14 @@ CORE_LEVEL = 0.3       # of the fish's contrast above the bottom: the core's out
 @dataclass(frozen=True)
 class Blob:
     """The fish's mask cropped to its bounding box plus PAD pixels (uint8, 1 inside),
-    its corner at (x0, y0) in the frame, and its core (the same crop, module docstring):
-    a frame's worth of masks costs kilobytes."""
+    its corner at (x0, y0) in the frame, its core (the same crop, module docstring) and
+    its shade (the same crop's difference from the bottom, for the tail tip's sub-pixel
+    edge, midline.tip_at_half_contrast): a frame's worth of masks costs kilobytes."""
     x0: int
     y0: int
     crop: np.ndarray
     core: np.ndarray
+    shade: np.ndarray            # the smoothed difference from the bottom: 0 at its level, 255 at the fish's
 
     def pixels(self) -> np.ndarray:
         """(n, 2) frame coordinates (x, y) of the fish's pixels."""
@@ -266,7 +268,10 @@ def fish_mask(frame: np.ndarray, background: np.ndarray,
                                                     cv2.CC_STAT_HEIGHT))
     cx, cy = max(0, x - PAD), max(0, y - PAD)
     mask = _filled(labels[cy:y + h + PAD, cx:x + w + PAD] == largest)
-    return Blob(cx + x0, cy + y0, mask, _core(mask, diff[cy:y + h + PAD, cx:x + w + PAD], level))
+    near = diff[cy:y + h + PAD, cx:x + w + PAD]
+    contrast = float(np.percentile(near[mask > 0], 90))
+    shade = np.clip((near - level) / max(contrast - level, 1e-9) * 255.0, 0, 255).astype(np.uint8)
+    return Blob(cx + x0, cy + y0, mask, _core(mask, near, level, contrast), shade)
 
 
 def _filled(mask: np.ndarray) -> np.ndarray:
@@ -278,10 +283,10 @@ def _filled(mask: np.ndarray) -> np.ndarray:
     return filled
 
 
-def _core(mask: np.ndarray, diff: np.ndarray, level: float) -> np.ndarray:
+def _core(mask: np.ndarray, diff: np.ndarray, level: float, contrast: float) -> np.ndarray:
     """The fish's core in its mask (module docstring): `diff` the smoothed difference
-    from the bottom over the mask's crop, `level` the bottom's own; its largest component."""
-    contrast = float(np.percentile(diff[mask > 0], 90))
+    from the bottom over the mask's crop, `level` the bottom's own, `contrast` the fish's;
+    its largest component."""
     sharp = (diff > level + CORE_LEVEL * (contrast - level)) & (mask > 0)
     spine = cv2.dilate(skeletonize(mask > 0).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     count, labels, stats, _ = cv2.connectedComponentsWithStats((sharp | (spine & (mask > 0))).astype(np.uint8),
