@@ -9,7 +9,9 @@ bending point found) and bending point. The tests hold four of these fish
 gets more than 3 deg wrong (docs/video.md says which and why). The first set, with the
 tests' four fish and the robot's rendered footage, was used to choose the bending-point
 estimator's two thresholds (kinematics.GROWTH); the second (`held out`) was drawn
-afterwards and checked once. Writes only into a temporary folder.
+afterwards and checked once for them (the later changes, the envelope from the core and
+the tail tip at half contrast, were judged on both sets). Writes only into a temporary
+folder.
 """
 from __future__ import annotations
 

@@ -8,8 +8,9 @@ jointed tail's (`--tail jointed`); prints a markdown table of both against the r
 first joint. The first set holds the looks of tests/test_video.py, on which the jointed
 tail's fitting window was chosen (kinematics.GROWTH); the second (`held out`), drawn
 afterwards, new looks and robots whose first joint is elsewhere (hull or links resized),
-was checked once. Uses the FMUs in build/ (built when missing); writes only into a
-temporary folder; about two minutes.
+was checked once for it (the later changes to the fish's pipeline were judged on it
+too). Uses the FMUs in build/ (built when missing); writes only into a temporary
+folder; about a minute.
 """
 from __future__ import annotations
 
