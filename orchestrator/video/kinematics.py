@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -333,7 +334,9 @@ def bending_point(lateral: np.ndarray, arc: np.ndarray, tail: str = "smooth") ->
     the envelope's peak, to the first past a larger part of that way. The growth is
     extrapolated back to where it starts, which the noise hides."""
     rise, start, end, powers = GROWTH[tail]
-    envelope = np.nan_to_num(np.nanstd(lateral, axis=0))
+    with warnings.catch_warnings():                 # a slice no frame reaches (past a short fish's tip)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        envelope = np.nan_to_num(np.nanstd(lateral, axis=0))
     least = int(np.argmin(envelope[:int(0.9 * len(envelope))]))
     doubled = least + int(np.argmax(envelope[least:] > 2 * envelope[least]))
     noise = float(np.median(envelope[least:max(doubled, least + 1)]))
