@@ -26,8 +26,8 @@ from orchestrator.hosts.fmu_builder import DEFAULT_BUILD_DIR, ensure_built  # no
 from orchestrator.video.analyze import Settings, analyze  # noqa: E402
 from orchestrator.video.render import Look, render_video  # noqa: E402
 from parallel_tables import print_tables  # noqa: E402
+from robofish.parameters import Fish, unflatten  # noqa: E402
 
-HULL, LINKS, FIN = 0.30, (0.035, 0.030, 0.025, 0.020), 0.04      # the default robot's lengths [m]
 START = 2.0         # s: filmed from after the tail's start-up
 # (frequency [Hz], undulation angle [deg], look, parameters set: "*.name": value [m])
 CHOSEN_ON = [
@@ -51,10 +51,10 @@ HELD_OUT = [
 
 
 def first_joint(parameters: dict[str, float]) -> float:
-    """The robot's first joint [fraction of its length, snout to the fin's trailing edge]."""
-    hull = HULL + parameters.get("body_length", 0.23) - 0.23
-    links = [parameters.get(f"link_{k + 1}_length", length) for k, length in enumerate(LINKS)]
-    return hull / (hull + sum(links) + FIN)
+    """The robot's first joint [fraction of its length, snout to the fin's trailing edge]
+    with `parameters` (flat names) set."""
+    fish = unflatten(Fish, parameters)
+    return 1.0 - fish.tail_length / fish.total_length
 
 
 def footage(item: tuple[int, tuple, str]) -> str:
