@@ -260,7 +260,7 @@ def _bending(result: Track, lines, valid: list[int], length: float, settings: Se
         spans = beat_spans(tip, fps)
         active = np.concatenate([np.arange(first, last) for first, last in spans])
         ahead = float(np.median([m.snout_ahead for m in ms]))       # one snout for every frame's slices
-        sections = np.array([cross_sections(result.masks[valid[k]].core_pixels(), ms[k], ahead, length, count)
+        sections = np.array([cross_sections(result.masks[valid[k]].pixels(core=True), ms[k], ahead, length, count)
                              for k in active])
         pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, count), settings.tail)
         fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),

@@ -58,14 +58,9 @@ class Blob:
     core: np.ndarray
     shade: np.ndarray            # the smoothed difference from the bottom: 0 at its level, 255 at the fish's
 
-    def pixels(self) -> np.ndarray:
-        """(n, 2) frame coordinates (x, y) of the fish's pixels."""
-        ys, xs = np.nonzero(self.crop)
-        return np.column_stack([xs + self.x0, ys + self.y0]).astype(float)
-
-    def core_pixels(self) -> np.ndarray:
-        """(n, 2) frame coordinates (x, y) of the pixels of the fish's core."""
-        ys, xs = np.nonzero(self.core)
+    def pixels(self, core: bool = False) -> np.ndarray:
+        """(n, 2) frame coordinates (x, y) of the fish's pixels (of its core, if `core`)."""
+        ys, xs = np.nonzero(self.core if core else self.crop)
         return np.column_stack([xs + self.x0, ys + self.y0]).astype(float)
 
     def values(self, image: np.ndarray) -> np.ndarray:
