@@ -69,6 +69,35 @@ HELD_OUT = {
         look=Look(fps=100, width=320, height=240, noise=3, seed=16)),
 }
 
+THIRD = {      # drawn after the slices' gate, the fork's apex and the trailing edge's middle (2026-12-21)
+    "tail 48 %, truncate, 85 px, 2 bouts, 60 fps": Swimmer(
+        tail_start=0.48, fin="truncate", length=85, frequency=2.5, bouts=((0.4, 2.0), (3.0, 4.6)), duration=5.0,
+        look=Look(fps=60, width=480, height=360, noise=4, seed=21)),
+    "tail 58 %, forked, 140 px, 45 fps": Swimmer(
+        tail_start=0.58, fin="forked", length=140, frequency=1.8, amplitude=45, duration=5, speed=0.5,
+        look=Look(fps=45, noise=4, texture=8, seed=22)),
+    "tail 68 %, rounded, 65 px, 6 Hz, 150 fps": Swimmer(
+        tail_start=0.68, fin="rounded", length=65, frequency=6, amplitude=55, duration=2, speed=1.5,
+        look=Look(fps=150, width=320, height=240, noise=3, seed=23)),
+    "tail 74 %, forked, 110 px, head-fixed, 50 fps": Swimmer(
+        tail_start=0.74, fin="forked", length=110, head_fixed=True, frequency=2, amplitude=55, duration=4,
+        look=Look(fps=50, width=320, height=240, noise=3, seed=24)),
+    "tail 62 %, truncate, 120 px, 3 bouts, 8 Hz, 250 fps": Swimmer(
+        tail_start=0.62, fin="truncate", length=120, frequency=8, amplitude=50,
+        bouts=((0.2, 0.7), (1.1, 1.6), (2.0, 2.5)), duration=2.8, speed=1.5,
+        look=Look(fps=250, width=400, height=300, noise=3, seed=25)),
+    "larva: tail 35 %, 70 px, 30 Hz bouts, 500 fps": Swimmer(
+        tail_start=0.35, fin="rounded", length=70, frequency=30, amplitude=55, width=0.12,
+        bouts=((0.1, 0.35), (0.7, 0.95)), duration=1.1, speed=3, look=Look(fps=500, width=320, height=240, noise=3,
+                                                                          seed=26)),
+    "tail 52 %, rounded, 95 px, 1.2 Hz, 30 fps": Swimmer(
+        tail_start=0.52, fin="rounded", length=95, frequency=1.2, amplitude=45, duration=6, speed=0.4,
+        look=Look(fps=30, noise=3, seed=27)),
+    "tail 71 %, truncate, 130 px, 75 fps": Swimmer(
+        tail_start=0.71, fin="truncate", length=130, frequency=2.5, duration=4,
+        look=Look(fps=75, noise=6, texture=10, seed=28)),
+}
+
 
 def recover(item: tuple[str, str, Swimmer, str]) -> str:
     """One table row: fish `index` analysed in `folder`, against its truth."""
@@ -85,7 +114,7 @@ def recover(item: tuple[str, str, Swimmer, str]) -> str:
 def main() -> None:
     print_tables(__doc__.splitlines()[0], lambda folder: [
         (title, [(f"{title[0]}{k}", name, fish, folder) for k, (name, fish) in enumerate(fish_set.items())])
-        for title, fish_set in (("chosen on", CHOSEN_ON), ("held out", HELD_OUT))],
+        for title, fish_set in (("chosen on", CHOSEN_ON), ("held out", HELD_OUT), ("third set", THIRD))],
         "| fish | true f [Hz] | measured | true angle [deg] | measured (error) | bending point (true) |\n"
         "| --- | --- | --- | --- | --- | --- |", recover)
 

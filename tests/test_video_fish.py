@@ -8,6 +8,7 @@ import itertools
 import math
 import json
 
+import cv2
 import numpy as np
 import pytest
 
@@ -16,7 +17,7 @@ from orchestrator.errors import UserError
 from orchestrator.video.analyze import analyze
 from orchestrator.video.bouts import find_bouts
 from orchestrator.video.frames import prefetched
-from orchestrator.video.kinematics import bending_point
+from orchestrator.video.kinematics import FrameMeasure, bending_point, cross_sections
 from orchestrator.video.midline import Midline, tip_at_half_contrast
 from orchestrator.video.render import Look, write_video
 from orchestrator.video.segment import Blob
@@ -37,14 +38,11 @@ CASES = {
         look=Look(fps=30, noise=4, texture=8)),
 }
 
-ANGLE_TOLERANCE = 3.0      # deg, the issue's bound: measured errors 0.0-1.4 deg (docs/video.md's table)
-PIVOT_TOLERANCE = 0.03     # of the length: measured 0.002-0.003
-# The known limit (docs/video.md): a tail that bends only from 75 % and ends in a forked fin turned
-# up to 64 deg: measured 72.6 deg against 68.4 with the bending point found at 0.814 against 0.819 (the
-# chord from there to the fork is 20 px, where a pixel is 3 deg, and the midline runs up to a pixel
-# inside the bend). It was 81.0 deg with the bending point at 0.833 when the envelope was taken from the
-# mask rather than the core, 74.6 before the tail's tip was moved to the outline's half contrast.
-TOLERANCE = {"tail at 75 %, forked, 120 px, steady, 30 fps": (6.0, 0.03)}    # (angle [deg], bending point [1])
+ANGLE_TOLERANCE = 3.0      # deg, the issue's bound: measured errors 0.0-0.7 deg (docs/video.md's table)
+PIVOT_TOLERANCE = 0.03     # of the length: measured 0.000-0.002
+# The tail bending from 75 % into a forked fin was the known limit until the fork's apex, the slices'
+# gate and the bending point over four slice grids: 72.6 deg against 68.4 (bending point 0.814 against
+# 0.819), 81.0 with the envelope from the mask rather than the core, 74.6 before the half contrast.
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +71,8 @@ def test_recovers_frequency_angle_bouts_and_bending_point(analysed, name):
           f"{report['recoil_pivot_fraction']} ({0.3 * fish.length / true['length_px']:.3f}), {report['preparation']}")
     assert report["reliable"]
     assert abs(report["tail_beat_frequency_hz"] - fish.frequency) <= 0.03 * fish.frequency
-    angle_tolerance, pivot_tolerance = TOLERANCE.get(name, (ANGLE_TOLERANCE, PIVOT_TOLERANCE))
-    assert abs(report["undulation_angle_deg"] - true["undulation_angle_deg"]) <= angle_tolerance
-    assert abs(report["bending_point_fraction"] - true["pivot_fraction"]) <= pivot_tolerance
+    assert abs(report["undulation_angle_deg"] - true["undulation_angle_deg"]) <= ANGLE_TOLERANCE
+    assert abs(report["bending_point_fraction"] - true["pivot_fraction"]) <= PIVOT_TOLERANCE
     assert report["frames_with_fish"] == true["frames"]          # the still frames too
     assert report["preparation"] == ("head-fixed" if fish.head_fixed else "free-swimming")
     assert (report["swimming_speed_px_s"] is None) == fish.head_fixed
@@ -200,6 +197,58 @@ def test_the_tail_tip_moves_back_to_the_outlines_half_contrast():
     assert tip_at_half_contrast(line(outer), _blurred_bar(6)).points[-1] == pytest.approx([40.0, 10.0], abs=0.2)
     assert tip_at_half_contrast(line(37.0), _blurred_bar(6)).points[-1] == pytest.approx([37.0, 10.0])
     assert tip_at_half_contrast(line(outer), _blurred_bar(2)).points[-1] == pytest.approx([outer, 10.0])
+
+
+def _drawn(inside, shape: tuple[int, int] = (40, 60), sub: int = 8, blur: float = 1.0) -> Blob:
+    """The shape `inside(x, y)` (pixel coordinates, centres at whole numbers) drawn at `sub`
+    times the resolution, averaged down and blurred (sigma `blur` px); its core at 30 %."""
+    ys, xs = np.mgrid[0:shape[0] * sub, 0:shape[1] * sub]
+    fine = inside((xs + 0.5) / sub - 0.5, (ys + 0.5) / sub - 0.5).astype(float)
+    image = cv2.GaussianBlur(cv2.resize(fine, shape[::-1], interpolation=cv2.INTER_AREA), (0, 0), blur)
+    shade = np.clip(255 * image / image.max(), 0, 255).astype(np.uint8)
+    return Blob(0, 0, (shade > 0).astype(np.uint8), (shade > 0.3 * 255).astype(np.uint8), shade)
+
+
+def _ending_at(end: tuple[float, float], bend_from: float = 30.0) -> Midline:
+    """A midline along y = 20 px from x = -40 px that turns off at x = `bend_from` to `end`."""
+    x = np.linspace(-40.0, end[0], 21)
+    y = 20.0 + np.clip((x - bend_from) / (end[0] - bend_from), 0, 1) * (end[1] - 20.0)
+    return Midline(np.column_stack([x, y]), np.full(21, 10.0))
+
+
+def test_the_tail_tip_at_a_fork_is_the_apex_of_its_v():
+    """A forked fin's V (opening 92 deg, apex at x = 30 px): its core reaches a pixel past
+    the apex and half contrast along the body 0.7 px past it; the tip found is the apex."""
+    def forked(x, y):
+        v = (x > 30) & (np.abs(y - 20) < (x - 30) * math.tan(math.radians(46)))
+        return (x > 5) & (x < 40) & (np.abs(y - 20) < 10) & ~v
+    blob = _drawn(forked)
+    assert np.nonzero(blob.core[20])[0].max() == 31
+    for end in ((31.0, 20.0), (31.5, 20.5), (32.0, 19.0)):
+        assert tip_at_half_contrast(_ending_at(end), blob).points[-1] == pytest.approx([30.0, 20.0], abs=0.3)
+
+
+def test_the_tail_tip_at_a_wide_trailing_edge_is_its_middle():
+    """A truncate fin 16 px wide: a midline that meets its edge 4 px off the middle, turned
+    11 deg off the body's line, ends in the middle (half a pixel off: seen from the tilted
+    midline, the blur's rounded corners cut the edge's run unevenly)."""
+    blob = _drawn(lambda x, y: (x > 5) & (x < 40) & (np.abs(y - 20) < 8))
+    for side in (-4.0, 4.0):
+        tip = tip_at_half_contrast(_ending_at((40.5, 20.0 + side), bend_from=20.0), blob).points[-1]
+        assert tip == pytest.approx([40.0, 20.0], abs=0.6)
+
+
+def test_the_slices_leave_out_a_turned_fins_lobe_beside_the_body():
+    """A straight body along the head's axis with a lobe 5 px to one side of its last
+    slices: with the midline the slices' centres stay on the body's line."""
+    body = np.array([[x, y] for x in range(0, 60) for y in (-1.0, 0.0, 1.0)])
+    lobe = np.array([[x, y] for x in range(48, 56) for y in (5.0, 6.0, 7.0)])
+    m = FrameMeasure(math.pi, 0.0, 0.0, np.zeros(21), np.zeros(2), np.zeros(2), 0.0)  # facing -x, centre at 0
+    line = Midline(np.column_stack([np.linspace(0, 59, 21), np.zeros(21)]), np.full(21, 3.0))
+    pixels = np.vstack([body, lobe])
+    ungated, gated = (cross_sections(pixels, m, 0.0, 59.0, 30, given)[0] for given in (None, line))
+    assert np.nanmax(np.abs(ungated)) > 2.0
+    assert np.nanmax(np.abs(gated)) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_read_ahead_keeps_order_hands_on_errors_and_stops():

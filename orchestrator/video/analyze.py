@@ -41,6 +41,7 @@ MAX_HEAD_FRACTION = 0.45      # the head's axis from at most this much of the fr
 #                               a robot's long rigid hull wobbled, its envelope grew from the front and the rounds
 #                               settled on a bending point at 0.29 of 0.67)
 MIN_HEAD_FRACTION = 0.3       # and at least this: a shorter head segment wobbles (the rounds diverged on a larva)
+GRIDS = 4                     # slice grids the bending point is found on (`_bending`)
 HEAD_FIXED_SPREAD = 0.05      # snout moving less than this (of the length, 5-95 % range): head-fixed
 
 
@@ -158,7 +159,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     times = np.array(valid, dtype=float) / footage.fps
     length_px = float(np.median([lines[i].length for i in valid]))
 
-    ms, tip, spans, head_fraction, pivot_found, envelope = _bending(result, lines, valid, length_px, settings,
+    ms, tip, spans, head_fraction, pivot_found, spread, envelope = _bending(result, lines, valid, length_px, settings,
                                                                     footage.fps)
     pivot = settings.pivot_fraction or pivot_found
     measures = [repivot(m, lines[i], pivot) for m, i in zip(ms, valid)]
@@ -183,6 +184,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
         "settings": {"head_fraction": head_fraction, "pivot_fraction": pivot, "tail": settings.tail,
                      "background_window_s": settings.background_window_s},
         "bending_point_fraction": pivot_found,
+        "bending_point_spread": spread,
         "bending_point_envelope_px": [float(v) for v in envelope],
         "recoil_pivot_fraction": recoil,
         "recoil_envelope_px": [float(v) for v in recoil_envelope],
@@ -246,12 +248,16 @@ HEADLINE = ("tail_beat_frequency_hz", "tail_beat_frequency_uncertainty_hz", "tai
 
 def _bending(result: Track, lines, valid: list[int], length: float, settings: Settings, fps: float):
     """Each frame's measures (the tail angle still from mid-length), the tail tip's
-    signal, the bouts, the head fraction used and the bending point with its envelope:
-    the head's axis from in front of the bending point, found with that axis (from
-    MAX_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02); the
-    body's slices cut from the median midline `length` [px] through the fish's core (the
-    mask's fringe, a pixel or two wider, carries a turned fin's blurred lobes forward into
-    the slices in front of the fin)."""
+    signal, the bouts, the head fraction used, the bending point, its spread and the
+    envelope: the head's axis from in front of the bending point, found with that axis
+    (from MAX_HEAD_FRACTION, at most three rounds, until the fraction moves under 0.02);
+    the body's slices cut from the median midline `length` [px] through the fish's core
+    (the mask's fringe, a pixel or two wider, carries a turned fin's blurred lobes forward
+    into the slices in front of the fin) and, for a smooth tail, gated by its midline
+    (kinematics.cross_sections). The bending point is the median of GRIDS estimates, each
+    on the slices moved back by another 1/GRIDS of a slice: on one grid it jumped by two
+    slices when the length changed by a third of one (a tail bending from 75 % of 110 px,
+    tests/test_video_fish.py); the spread is their range."""
     head_fraction = settings.head_fraction or MAX_HEAD_FRACTION
     count = slice_count(length)
     for _ in range(3):
@@ -260,15 +266,19 @@ def _bending(result: Track, lines, valid: list[int], length: float, settings: Se
         spans = beat_spans(tip, fps)
         active = np.concatenate([np.arange(first, last) for first, last in spans])
         ahead = float(np.median([m.snout_ahead for m in ms]))       # one snout for every frame's slices
-        sections = np.array([cross_sections(result.masks[valid[k]].pixels(core=True), ms[k], ahead, length, count)
-                             for k in active])
-        pivot_found, envelope = bending_point(sections, np.linspace(0.0, 1.0, count), settings.tail)
+        sections = np.array([cross_sections(result.masks[valid[k]].pixels(core=True), ms[k], ahead, length, count,
+                                            lines[valid[k]] if settings.tail == "smooth" else None, GRIDS)
+                             for k in active])                      # (frames, grids, slices)
+        arc = np.linspace(0.0, 1.0, count)
+        found = [bending_point(sections[:, g], arc + g / (GRIDS * (count - 1)), settings.tail) for g in range(GRIDS)]
+        pivot_found, envelope = float(np.median([p for p, _ in found])), found[0][1]
         fitting = settings.head_fraction or float(np.clip(0.8 * (settings.pivot_fraction or pivot_found),
                                                           MIN_HEAD_FRACTION, MAX_HEAD_FRACTION))
         if abs(fitting - head_fraction) < 0.02:
             break
         head_fraction = fitting
-    return ms, tip, spans, head_fraction, pivot_found, envelope
+    spread = float(np.ptp([p for p, _ in found]))
+    return ms, tip, spans, head_fraction, pivot_found, spread, envelope
 
 
 def _check(footage: Footage, source: str, scale, roi, max_pixels: int) -> None:

@@ -40,6 +40,7 @@ from .midline import Midline, head_axis
 from .segment import Blob
 
 SLICE_PX = 2.0      # thickness of the body's slices square to the head's axis [px]: thinner ones go empty
+GATE_PX = 1.5       # the slices' pixels lie within the midline's half width and this of it [px]
 SLICES = (21, 81)   # the fewest and most slices from snout to tail tip
 
 
@@ -65,23 +66,39 @@ class FrameMeasure:
         return np.array([math.cos(self.axis_angle), -math.sin(self.axis_angle)])
 
 
-def cross_sections(pixels: np.ndarray, m: FrameMeasure, snout_ahead: float, length: float, n: int) -> np.ndarray:
+def cross_sections(pixels: np.ndarray, m: FrameMeasure, snout_ahead: float, length: float, n: int,
+                   line: Midline | None = None, grids: int = 1) -> np.ndarray:
     """The lateral position [px] of the centre of the fish's pixels ((k, 2) image x, y)
     in each of n slices square to the head's axis (frame measure m), at 0, 1/(n-1), ...
-    1 of `length` behind a snout `snout_ahead` px ahead of the head's centre: the centre
-    line of a rigid body whatever its skeleton does (a wide hull's skeleton bends toward
-    the tail). Given the same snout_ahead and length in every frame, the slices keep their
+    1 of `length` behind a snout `snout_ahead` px ahead of the head's centre, on `grids`
+    grids of slices, grid g moved back by g/grids of a slice: (grids, n). The centre line
+    of a rigid body whatever its skeleton does (a wide hull's skeleton bends toward the
+    tail). Given the same snout_ahead and length in every frame, the slices keep their
     place on the body: a snout found a pixel or two off, frame by frame, would otherwise
-    smear a steep envelope forward."""
+    smear a steep envelope forward. Given the frame's midline, only the pixels within its
+    local half width and GATE_PX of it count: a turned fin's lobes reach forward into the
+    slices in front of the fin, across the body's line (a tail bending from 75 % of an 80
+    px fish, scripts/video_recovery.py: its bending point 0.033 late without)."""
     forward = m.forward
+    across = np.array([-forward[1], forward[0]])
     behind = (snout_ahead - (pixels - m.centre) @ forward) / max(length, 1e-9)
-    side = (pixels - m.centre) @ np.array([-forward[1], forward[0]])
-    slot = np.round(behind * (n - 1)).astype(int)
-    inside = (slot >= 0) & (slot < n)
-    count = np.bincount(slot[inside], minlength=n)
-    total = np.bincount(slot[inside], weights=side[inside], minlength=n)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    side = (pixels - m.centre) @ across
+    if line is not None:
+        along = (snout_ahead - (line.points - m.centre) @ forward) / max(length, 1e-9)
+        order = np.argsort(along)
+        middle = np.interp(behind, along[order], ((line.points - m.centre) @ across)[order])
+        reach = np.interp(behind, along[order], line.width[order]) / 2 + GATE_PX
+        keep = np.abs(side - middle) <= reach
+        behind, side = behind[keep], side[keep]
+    out = np.empty((grids, n))
+    for g in range(grids):
+        slot = np.round(behind * (n - 1) - g / grids).astype(int)
+        inside = (slot >= 0) & (slot < n)
+        count = np.bincount(slot[inside], minlength=n)
+        total = np.bincount(slot[inside], weights=side[inside], minlength=n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[g] = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    return out
 
 
 def _tail_angle(line: Midline, forward: np.ndarray, pivot_fraction: float) -> tuple[float, np.ndarray]:
@@ -309,8 +326,11 @@ def recoil_pivot(points: np.ndarray, forward: np.ndarray, spans: list[tuple[int,
 # that way; the powers q tried).
 GROWTH = {
     # a fish: the onset only (further back the wave, and the oblique cut through a wide fin,
-    # change the growth); chosen on scripts/video_recovery.py's first set, checked on its second
-    "smooth": (3.0, 0.0, 0.2, (1.0, 2.0)),
+    # change the growth), as the square of a bend that starts there (the linear swing of a
+    # joint, tried as well before the slices' gate, put tails bending from 72-75 % 0.01-0.03
+    # late); chosen on scripts/video_recovery.py's first set, checked on its second; the
+    # square on both and the tests' fish, checked on its third
+    "smooth": (3.0, 0.0, 0.2, (2.0,)),
     # a robot's links: behind the joint's knee, where the front corner of the turned first
     # link wobbles at about three times the noise just ahead of the joint and a square law
     # from far in front fits as well as the links' linear swing; chosen on the tests' eight

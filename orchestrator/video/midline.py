@@ -8,6 +8,7 @@ the tail); once the head is known, the tail's tip moved to the outline's half co
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -15,6 +16,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
+from skimage.measure import find_contours
 from skimage.morphology import skeletonize
 
 from .segment import Blob
@@ -22,7 +24,11 @@ from .segment import Blob
 TRIM = 0.02     # of the skeleton's path cut at an end without a fork
 END = 0.25      # of the skeleton's path at each end where a fork is cut off
 NOTCH_DEPTH = 1.5   # px: the least depth of a notch in the outline a midline may end in
+EDGE_LENGTH = 8.0   # px: the least length of a trailing edge's outline (shorter, the tail ends in a point)
 EDGE_WIDTH = 4.0    # px: the least width just inside the tail's tip of an edge, not a point
+NOTCH_SIDES = (2.0, 6.0)    # px along the outline either side of a notch's apex where its sides are fitted
+NOTCH_ANGLE = 20.0  # deg: the least angle between those sides, whose meeting point a straight edge leaves undefined
+EDGE_TURN = 60.0    # deg: how far from square to the tail's end direction a trailing edge's outline may run
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
@@ -151,37 +157,130 @@ def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     return Midline(np.column_stack([rc[:, 1] + x0, rc[:, 0] + y0]), 2.0 * distance[r, c])
 
 
-def tip_at_half_contrast(line: Midline, blob: Blob, span: float = 3.0, most: float = 2.0) -> Midline:
-    """The head-first midline with its tail tip moved back along the tail's end direction
-    to where the fish's shade (segment.Blob.shade) falls to half its peak over the last
-    `span` px, by at most `most` px: the core's outline, at a lower level, lies out in the
-    blurred edge (and fills the apex of a forked fin's V), 1.4-1.8 px past the fork of
-    the synthetic fish (tests/test_video_fish.py). Only where the tail ends in an edge
-    (a fin's trailing edge or fork, EDGE_WIDTH wide just inside the tip), not in a
-    point (a robot's tapered tail, a larva's fin fold), whose half-contrast point lies
-    well inside it; never forward, where a lobe may run on."""
+def _outline_near(shade: np.ndarray, end: np.ndarray, level: float, reach: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The outline of `shade` at `level` (sub-pixel, crop x, y [px]) within `reach` of
+    `end` that passes nearest it, turned so that its point nearest `end` is in the middle,
+    and each point's arc length from that one [px, signed]; None without an outline."""
+    x0, y0 = (max(0, int(v - reach)) for v in end)
+    window = shade[y0:int(end[1] + reach) + 1, x0:int(end[0] + reach) + 1]
+    contours = find_contours(np.pad(window, 1), level)       # padded: closed where the window cuts the fish
+    if not contours:
+        return None
+    near = end - [x0, y0] + 1
+    outline = min(contours, key=lambda c: float(np.min(np.linalg.norm(c[:, ::-1] - near, axis=1))))[:, ::-1]
+    outline = outline - 1 + [x0, y0]
+    if np.allclose(outline[0], outline[-1]):
+        outline = outline[:-1]
+        outline = np.roll(outline, len(outline) // 2 - int(np.argmin(np.linalg.norm(outline - end, axis=1))), axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(outline, axis=0), axis=1))])
+    return outline, s - s[int(np.argmin(np.linalg.norm(outline - end, axis=1)))]
+
+
+def _notch_apex(outline: np.ndarray, s: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
+    """The apex of a notch of the `outline` (`_outline_near`) at the tail's end (heading
+    `direction`, away from the head): where the straight lines fitted to it NOTCH_SIDES px
+    either side of the point nearest the end meet, if they cross at NOTCH_ANGLE or more
+    and in front of both sides (a V opening backward, a forked fin's fork), else None. The
+    blur rounds the apex, and the outline there runs on into the V; the sides stay straight."""
+    sides = []
+    for sign in (1, -1):
+        side = outline[(sign * s >= NOTCH_SIDES[0]) & (sign * s <= NOTCH_SIDES[1])]
+        if len(side) < 3:
+            return None
+        centre = side.mean(axis=0)
+        sides.append((centre, np.linalg.eigh((side - centre).T @ (side - centre))[1][:, 1]))
+    (c1, u1), (c2, u2) = sides
+    if np.degrees(np.arccos(min(abs(float(u1 @ u2)), 1.0))) < NOTCH_ANGLE:
+        return None
+    apex = c1 + np.linalg.solve(np.column_stack([u1, -u2]), c2 - c1)[0] * u1
+    return apex if min((c1 - apex) @ direction, (c2 - apex) @ direction) > 0.5 else None
+
+
+def _edge_middle(outline: np.ndarray, s: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
+    """The middle (by arc length) of the trailing edge on the `outline` (`_outline_near`)
+    at the tail's end: the run through the point nearest the end where the outline runs
+    within EDGE_TURN of square to `direction`, if it is EDGE_LENGTH long or more (an
+    edge, not a point), else None."""
+    tangent = np.gradient(outline, axis=0)
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+    square = np.abs(tangent @ np.array([-direction[1], direction[0]])) >= math.cos(math.radians(EDGE_TURN))
+    middle = int(np.argmin(np.abs(s)))
+    if not square[middle]:
+        return None
+    breaks = np.nonzero(~square)[0]
+    first = int(breaks[breaks < middle].max()) + 1 if (breaks < middle).any() else 0
+    last = int(breaks[breaks > middle].min()) - 1 if (breaks > middle).any() else len(s) - 1
+    if s[last] - s[first] < EDGE_LENGTH:
+        return None
+    half = 0.5 * (s[first] + s[last])
+    return np.array([np.interp(half, s[first:last + 1], outline[first:last + 1, k]) for k in (0, 1)])
+
+
+def tip_at_half_contrast(line: Midline, blob: Blob, span: float = 3.0, most: float = 4.0) -> Midline:
+    """The head-first midline with its tail tip moved onto the outline where the fish's
+    shade (segment.Blob.shade) is half its peak over the last `span` px, if that outline
+    passes within `most` px of the tip (the core's outline, at a lower level, lies out in
+    the blurred edge and fills the apex of a forked fin's V): to the apex of a notch (a
+    forked fin's fork, `_notch_apex`, within `most`); else to the middle of a trailing
+    edge (a truncate or rounded fin, `_edge_middle`), the outline looked at within a
+    quarter of the length; else back along the tail's end direction to half contrast, by
+    at most half of `most`, where the tail is EDGE_WIDTH wide just inside its tip (a fork
+    too small to fit). A tail that ends in a point (a robot's tapered tail, a larva's fin
+    fold) keeps its tip. Measured on the synthetic fish (tests/test_video_fish.py,
+    scripts/video_recovery.py): a fork found 0.2-0.3 px past the true one where the
+    core's notch lies 1 px past it, further along the fin than the chord and so outward;
+    the skeleton's straight continuation meets a wide trailing edge off its middle."""
     points = line.points
-    end = points[-1]
-    direction = end - points[-2]
+    origin = np.array([blob.x0, blob.y0], dtype=float)
+    end = points[-1] - origin
+    direction = end - (points[-2] - origin)
     direction = direction / max(float(np.linalg.norm(direction)), 1e-9)
-    across = np.array([-direction[1], direction[0]])
-    steps = np.arange(-2 * span, 2 * span + 1) * 0.5
     shade = blob.shade.astype(float)
+    steps = np.arange(-2 * span, 2 * span + 1) * 0.5
 
     def sampled(points_xy: np.ndarray) -> np.ndarray:
-        return map_coordinates(shade, (points_xy - [blob.x0, blob.y0])[:, ::-1].T, order=1, mode="constant")
+        return map_coordinates(shade, points_xy[:, ::-1].T, order=1, mode="constant")
     along = sampled(end + steps[:, None] * direction)
     peak = int(np.argmax(np.where(steps <= 0, along, -1.0)))
     half = 0.5 * along[peak]
-    below = np.nonzero(along[peak:] < half)[0]
-    inside = sampled(end - span / 2 * direction + np.arange(-12, 13)[:, None] * 0.5 * across)
-    if not len(below) or 0.5 * np.count_nonzero(inside >= half) < EDGE_WIDTH:
+    tip = _outline_tip(shade, end, direction, half, most, max(3 * most, 0.25 * line.length))
+    if tip is None:
+        tip = _back_to_half(sampled, end, direction, along, steps, peak, half, 0.5 * most)
+    if tip is None:
         return line
+    moved = points.copy()
+    moved[-1] = tip + origin
+    return Midline(moved, line.width)
+
+
+def _outline_tip(shade: np.ndarray, end: np.ndarray, direction: np.ndarray, level: float, most: float,
+                 reach: float) -> np.ndarray | None:
+    """The tail tip on the outline at `level` (crop x, y [px]; looked for within `reach`)
+    that passes within `most` of `end`: a notch's apex within `most` of it, else the
+    middle of the trailing edge through it; None if the tail ends in neither."""
+    found = _outline_near(shade, end, level, reach)
+    if found is None or np.min(np.linalg.norm(found[0] - end, axis=1)) > most:
+        return None
+    outline, s = found
+    tip = _notch_apex(outline, s, direction)
+    if tip is not None:
+        return tip if np.linalg.norm(tip - end) <= most else None
+    return _edge_middle(outline, s, direction)
+
+
+def _back_to_half(sampled, end: np.ndarray, direction: np.ndarray, along: np.ndarray, steps: np.ndarray,
+                  peak: int, half: float, most: float) -> np.ndarray | None:
+    """The point back along `direction` from `end` where the shade (`along`, sampled at
+    `steps` px; its peak at `peak`) falls to `half`, at most `most` px back, never forward;
+    None where the tail is narrower than EDGE_WIDTH 1.5 px inside its tip (a point)."""
+    below = np.nonzero(along[peak:] < half)[0]
+    across = np.array([-direction[1], direction[0]])
+    inside = sampled(end - 1.5 * direction + np.arange(-12, 13)[:, None] * 0.5 * across)
+    if not len(below) or 0.5 * np.count_nonzero(inside >= half) < EDGE_WIDTH:
+        return None
     k = peak + int(below[0])
     edge = steps[k - 1] + 0.5 * (along[k - 1] - half) / (along[k - 1] - along[k])
-    moved = points.copy()
-    moved[-1] = end + min(max(edge, -most), 0.0) * direction
-    return Midline(moved, line.width)
+    return end + min(max(edge, -most), 0.0) * direction
 
 
 def head_first_score(line: Midline) -> float:
