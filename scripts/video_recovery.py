@@ -5,13 +5,14 @@ fin shape, size, bouts, head-fixed preparations, frame rates), analyses each cli
 the truth (from the geometry, not the images) beside what the analysis found, as a
 markdown table: tail-beat frequency, undulation angle (the project's definition, from the
 bending point found) and bending point. The tests hold four of these fish
-(tests/test_video_fish.py); this is the wider set, among them the ones the analysis still
-gets more than 3 deg wrong (docs/video.md says which and why). The first set, with the
-tests' four fish and the robot's rendered footage, was used to choose the bending-point
-estimator's two thresholds (kinematics.GROWTH); the second (`held out`) was drawn
-afterwards and checked once for them (the later changes, the envelope from the core and
-the tail tip at half contrast, were judged on both sets). Writes only into a temporary
-folder.
+(tests/test_video_fish.py); this is the wider set (docs/video.md says which the analysis
+still gets more than 3 deg wrong, and why). The first set, with the tests' four fish and
+the robot's rendered footage, was used to choose the bending-point estimator's two
+thresholds (kinematics.GROWTH); the second (`held out`) was drawn afterwards and checked
+once for them; the later changes (the envelope from the core, the tail tip on the
+half-contrast outline, four slice grids, the slices' gate, the square alone) were judged
+on both. The third was drawn after those and run once, as it stands. Writes only into a
+temporary folder.
 """
 from __future__ import annotations
 
