@@ -159,8 +159,8 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     times = np.array(valid, dtype=float) / footage.fps
     length_px = float(np.median([lines[i].length for i in valid]))
 
-    ms, tip, spans, head_fraction, pivot_found, spread, envelope = _bending(result, lines, valid, length_px, settings,
-                                                                    footage.fps)
+    ms, tip, spans, head_fraction, pivot_found, spread, envelope = _bending(result, lines, valid, length_px,
+                                                                            settings, footage.fps)
     pivot = settings.pivot_fraction or pivot_found
     measures = [repivot(m, lines[i], pivot) for m, i in zip(ms, valid)]
     angle, lateral = np.array([m.tail_angle for m in measures]), np.array([m.lateral for m in measures])

@@ -157,7 +157,8 @@ def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     return Midline(np.column_stack([rc[:, 1] + x0, rc[:, 0] + y0]), 2.0 * distance[r, c])
 
 
-def _outline_near(shade: np.ndarray, end: np.ndarray, level: float, reach: float) -> tuple[np.ndarray, np.ndarray] | None:
+def _outline_near(shade: np.ndarray, end: np.ndarray, level: float,
+                  reach: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The outline of `shade` at `level` (sub-pixel, crop x, y [px]) within `reach` of
     `end` that passes nearest it, turned so that its point nearest `end` is in the middle,
     and each point's arc length from that one [px, signed]; None without an outline."""
