@@ -157,11 +157,12 @@ def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     return Midline(np.column_stack([rc[:, 1] + x0, rc[:, 0] + y0]), 2.0 * distance[r, c])
 
 
-def _outline_near(shade: np.ndarray, end: np.ndarray, level: float,
-                  reach: float) -> tuple[np.ndarray, np.ndarray] | None:
+def _outline_near(shade: np.ndarray, end: np.ndarray, level: float, reach: float,
+                  most: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The outline of `shade` at `level` (sub-pixel, crop x, y [px]) within `reach` of
     `end` that passes nearest it, turned so that its point nearest `end` is in the middle,
-    and each point's arc length from that one [px, signed]; None without an outline."""
+    and each point's arc length from that one [px, signed]; None without an outline
+    passing within `most` of `end`."""
     x0, y0 = (max(0, int(v - reach)) for v in end)
     window = shade[y0:int(end[1] + reach) + 1, x0:int(end[0] + reach) + 1]
     contours = find_contours(np.pad(window, 1), level)       # padded: closed where the window cuts the fish
@@ -170,11 +171,15 @@ def _outline_near(shade: np.ndarray, end: np.ndarray, level: float,
     near = end - [x0, y0] + 1
     outline = min(contours, key=lambda c: float(np.min(np.linalg.norm(c[:, ::-1] - near, axis=1))))[:, ::-1]
     outline = outline - 1 + [x0, y0]
+    distance = np.linalg.norm(outline - end, axis=1)
+    nearest = int(np.argmin(distance))
+    if distance[nearest] > most:
+        return None
     if np.allclose(outline[0], outline[-1]):
-        outline = outline[:-1]
-        outline = np.roll(outline, len(outline) // 2 - int(np.argmin(np.linalg.norm(outline - end, axis=1))), axis=0)
+        outline = np.roll(outline[:-1], (len(outline) - 1) // 2 - nearest, axis=0)
+        nearest = len(outline) // 2
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(outline, axis=0), axis=1))])
-    return outline, s - s[int(np.argmin(np.linalg.norm(outline - end, axis=1)))]
+    return outline, s - s[nearest]
 
 
 def _notch_apex(outline: np.ndarray, s: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
@@ -242,11 +247,10 @@ def tip_at_half_contrast(line: Midline, blob: Blob, span: float = 3.0, most: flo
     def sampled(points_xy: np.ndarray) -> np.ndarray:
         return map_coordinates(shade, points_xy[:, ::-1].T, order=1, mode="constant")
     along = sampled(end + steps[:, None] * direction)
-    peak = int(np.argmax(np.where(steps <= 0, along, -1.0)))
-    half = 0.5 * along[peak]
+    half = 0.5 * float(along[steps <= 0].max())
     tip = _outline_tip(shade, end, direction, half, most, max(3 * most, 0.25 * line.length))
     if tip is None:
-        tip = _back_to_half(sampled, end, direction, along, steps, peak, half, 0.5 * most)
+        tip = _back_to_half(sampled, end, direction, steps, along, half, 0.5 * most)
     if tip is None:
         return line
     moved = points.copy()
@@ -259,8 +263,8 @@ def _outline_tip(shade: np.ndarray, end: np.ndarray, direction: np.ndarray, leve
     """The tail tip on the outline at `level` (crop x, y [px]; looked for within `reach`)
     that passes within `most` of `end`: a notch's apex within `most` of it, else the
     middle of the trailing edge through it; None if the tail ends in neither."""
-    found = _outline_near(shade, end, level, reach)
-    if found is None or np.min(np.linalg.norm(found[0] - end, axis=1)) > most:
+    found = _outline_near(shade, end, level, reach, most)
+    if found is None:
         return None
     outline, s = found
     tip = _notch_apex(outline, s, direction)
@@ -269,11 +273,12 @@ def _outline_tip(shade: np.ndarray, end: np.ndarray, direction: np.ndarray, leve
     return _edge_middle(outline, s, direction)
 
 
-def _back_to_half(sampled, end: np.ndarray, direction: np.ndarray, along: np.ndarray, steps: np.ndarray,
-                  peak: int, half: float, most: float) -> np.ndarray | None:
+def _back_to_half(sampled, end: np.ndarray, direction: np.ndarray, steps: np.ndarray, along: np.ndarray,
+                  half: float, most: float) -> np.ndarray | None:
     """The point back along `direction` from `end` where the shade (`along`, sampled at
-    `steps` px; its peak at `peak`) falls to `half`, at most `most` px back, never forward;
-    None where the tail is narrower than EDGE_WIDTH 1.5 px inside its tip (a point)."""
+    `steps` px) falls from its peak behind `end` to `half`, at most `most` px back, never
+    forward; None where the tail is narrower than EDGE_WIDTH 1.5 px inside its tip (a point)."""
+    peak = int(np.argmax(np.where(steps <= 0, along, -1.0)))
     below = np.nonzero(along[peak:] < half)[0]
     across = np.array([-direction[1], direction[0]])
     inside = sampled(end - 1.5 * direction + np.arange(-12, 13)[:, None] * 0.5 * across)
