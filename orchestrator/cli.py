@@ -24,6 +24,7 @@ writing what it computed. --debug shows the traceback.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import sys
@@ -36,6 +37,7 @@ from .waiting import announced
 from .errors import UserError
 from .cosim.plan import RunOptions
 from .results.folder import prepare
+from .results.outputs import failed_writes, writable
 from .scenario.files import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
 from .cosim.system import fish_system
 from .video import MAX_PIXELS
@@ -89,6 +91,16 @@ def _fmu_dir(args: argparse.Namespace) -> Path:
     return DEFAULT_BUILD_DIR
 
 
+def _writes(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """`command` with a write that fails once its work is done (a full disk) as one line
+    naming the file, exit 1 (results.outputs.failed_writes); what it wrote before stays."""
+    @functools.wraps(command)
+    def guarded(args: argparse.Namespace) -> int:
+        with failed_writes():
+            return command(args)
+    return guarded
+
+
 def command_run(args: argparse.Namespace) -> int:
     from .run import execute
     path = find_scenario(args.scenario, SCENARIO_DIR)
@@ -140,6 +152,7 @@ def _report(summary: dict, out_dir: Path) -> None:
         print(f"  {key:32s} {shown}")
 
 
+@_writes
 def command_verify(args: argparse.Namespace) -> int:
     from .studies.convergence import markdown, study, write_tables
     fmu_dir = _fmu_dir(args)
@@ -158,17 +171,20 @@ def command_verify(args: argparse.Namespace) -> int:
     return 0
 
 
+@_writes
 def command_plot(args: argparse.Namespace) -> int:
     from .figures.plots import all_figures
     run_dir = Path(args.run_dir)
     if not (run_dir / "results.csv").exists() or not (run_dir / "summary.json").exists():
         raise UserError(f"{run_dir}: not a run directory (it needs results.csv and summary.json)")
     from .results.report import write_report
+    writable(run_dir, "plot")
     for path in all_figures(run_dir) + [write_report(run_dir)]:
         print(path)
     return 0
 
 
+@_writes
 def command_animate(args: argparse.Namespace) -> int:
     from .figures.animate import animate
     run_dir = Path(args.run_dir)
@@ -197,6 +213,7 @@ def _roi(text: str) -> tuple[int, int, int, int]:
     return tuple(int(p) for p in parts)
 
 
+@_writes
 def command_analyze_video(args: argparse.Namespace) -> int:
     _needs("video", "analyze-video")
     from .video.analyze import Settings, analyze, emit_scenario
@@ -217,6 +234,8 @@ def command_analyze_video(args: argparse.Namespace) -> int:
         raise UserError(f"--emit-scenario {args.emit_scenario}: is a folder; name the scenario file to write")
     if args.max_pixels < 1:
         raise UserError(f"--max-pixels must be >= 1, got {args.max_pixels}")
+    if args.emit_scenario:
+        writable(Path(args.emit_scenario).parent, f"--emit-scenario {args.emit_scenario}")
     with announced(f"analysing {args.video} (about 100 frames a second for 1024x1024)"):
         report = analyze(args.video, out, args.fps, args.scale, _roi(args.roi) if args.roi else None, settings,
                          args.overlay_video, args.max_pixels)
@@ -257,6 +276,7 @@ def _video_headline(report: dict, scale: float | None) -> str:
     return line if report["reliable"] else "estimate only (not reliable): " + line
 
 
+@_writes
 def command_render_video(args: argparse.Namespace) -> int:
     _needs("video", "render-video")
     from .video.render import Look, render_video
@@ -269,7 +289,7 @@ def command_render_video(args: argparse.Namespace) -> int:
     path, truth = render_video(Path(args.run_dir), Path(args.out) if args.out else None, look, args.start,
                                args.duration)
     print(f"{path}: {truth['frames']} frames, fish {truth['fish_length_px']:.0f} px long "
-          f"({truth['scale_px_per_m']:.1f} px/m); truth in {path.name}.truth.json")
+          f"({truth['scale_px_per_m']:.1f} px/m); truth in {path.name + '.truth.json' if path.suffix else path / 'truth.json'}")
     return 0
 
 
@@ -290,9 +310,10 @@ def _check_axes(axes, fmu_dir: Path) -> None:
             raise UserError(f"--grid/--random {axis.name}: {instance} has no parameter or input '{variable}'")
 
 
+@_writes
 def command_sweep(args: argparse.Namespace) -> int:
     _needs("sweep", "sweep")
-    from .studies.sweep import axes_of
+    from .studies.sweep import axes_of, check_points
     from .studies.sweep_dask import run_sweep
     start = time.perf_counter()
     path = find_scenario(args.scenario, SCENARIO_DIR)
@@ -314,6 +335,7 @@ def command_sweep(args: argparse.Namespace) -> int:
                          parameters=dict(parse_assignment(s, "--set") for s in args.set))
     fmu_dir = _fmu_dir(args)
     _check_axes(grid + rand, fmu_dir)
+    check_points(scenario, grid + rand, options, fmu_dir)
     out = prepare(args.out or Path("runs") / "sweeps" / scenario.name)
     bar = None
     if not args.quiet and sys.stderr.isatty():
@@ -330,6 +352,10 @@ def command_sweep(args: argparse.Namespace) -> int:
     failed = int((table["status"] != "ok").sum())
     print(f"{len(table)} runs ({failed} not ok) in {time.perf_counter() - start:.1f} s -> {out / 'sweep.csv'}, "
           f"{out / 'sweep.parquet'}")
+    if failed == len(table):
+        print(f"orchestrator: sweep failed: every point failed, the first with: {table['error'].iloc[0]}",
+              file=sys.stderr)
+        return 1
     return 0
 
 
@@ -385,11 +411,15 @@ def command_env(args: argparse.Namespace) -> int:
     return 0
 
 
+@_writes
 def command_interop(args: argparse.Namespace) -> int:
     from .studies.interop import crosscheck, table
-    if not (args.step > 0 and args.stop_time > args.step):
+    if not (args.step > 0 and math.isfinite(args.stop_time) and args.stop_time > args.step):
         raise UserError(f"interop: need 0 < --step < --stop-time, got {args.step:g} and {args.stop_time:g}")
-    runs = crosscheck(fish_system(), _fmu_dir(args), args.stop_time, args.step)
+    from .hosts.info import require_fmus
+    fmu_dir = _fmu_dir(args)
+    require_fmus(fish_system(), fmu_dir)
+    runs = crosscheck(fish_system(), fmu_dir, args.stop_time, args.step)
     print(table(runs))
     return 0
 

@@ -10,7 +10,6 @@ streamed: a GIF through Pillow, an MP4 through the ffmpeg binary of imageio-ffmp
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Iterator
@@ -24,6 +23,8 @@ from robofish.parameters import Fish
 from . import fishdraw
 from ..errors import UserError
 from ..results.folder import read_results
+from ..results.outputs import writable, write_file
+from .source import check_drawable, fish_of, read_summary
 
 VIEWS = ("top", "3d")
 FORMATS = ("gif", "mp4")
@@ -34,9 +35,19 @@ PALETTE = [255, 255, 255, 225, 225, 225, 70, 130, 200, 245, 160, 60, 120, 70, 20
            120, 200, 220, 20, 20, 20]
 
 
+MAX_FRAMES = 250_000      # frames of an animation or a rendered video (10000 s at 25 fps; 1e9 fps asked 1.27 TiB)
+
+
 def frames_of(frame, fps: float) -> dict[str, np.ndarray]:
-    """The columns a drawing needs, at the frame times (linear interpolation)."""
+    """The columns a drawing needs, at the frame times (linear interpolation); UserError
+    for an --fps that is no positive finite number or gives more than MAX_FRAMES frames."""
+    if not (math.isfinite(fps) and fps > 0):
+        raise UserError(f"--fps must be a positive finite number of frames a second, got {fps:g}")
     t = frame["time"].to_numpy()
+    count = math.floor((t[-1] - t[0]) * fps + 1e-9) + 1
+    if count > MAX_FRAMES:
+        raise UserError(f"--fps {fps:g}: {count:.3g} frames for the run's {t[-1] - t[0]:g} s, more than the "
+                        f"{MAX_FRAMES} a drawing may have: lower --fps (or render a part: render-video --duration)")
     times = np.arange(t[0], t[-1] + 1e-9, 1.0 / fps)
     out = {"time": times}
     for column in frame.columns:
@@ -140,34 +151,37 @@ def _frames(data: dict, fish: Fish, view: str, window: float) -> Iterator[Image.
 
 def animate(run_dir: Path, view: str = "top", fmt: str = "gif", fps: float = 25.0,
             progress: bool = True) -> Path:
-    """Render the run in `run_dir` to `animation_<view>.<fmt>` there; returns its path."""
+    """Render the run in `run_dir` to `animation_<view>.<fmt>` there (written whole or
+    not at all, to a temporary name of this process); returns its path."""
     if view not in VIEWS or fmt not in FORMATS:
         raise UserError(f"view must be one of {', '.join(VIEWS)} and format one of {', '.join(FORMATS)}")
-    if not fps > 0:
-        raise UserError(f"--fps must be > 0, got {fps:g}")
     run_dir = Path(run_dir)
     frame, _ = read_results(run_dir)
-    summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
-    fish = fishdraw.run_fish(summary)
+    fish = fish_of(read_summary(run_dir, required=False), run_dir)
+    joints = [f"propulsion.theta_{j}" for j in range(1, len(fish.link_lengths) + 1)]
+    check_drawable(frame, [f"body.{n}" for n in ("x", "y", "z", "phi", "theta", "psi", "u")] + joints,
+                   run_dir / "results.csv")
     data = frames_of(frame, fps)
     frames = _frames(data, fish, view, window=max(1.0, 4.0 * fish.total_length))
     count = len(data["time"])
+    path = writable(run_dir, "animate") / f"animation_{view}.{fmt}"
     if progress:
         from tqdm import tqdm
         frames = iter(tqdm(frames, total=count, unit="frame", desc=f"rendering {view}", leave=False))
-    path = run_dir / f"animation_{view}.{fmt}"
-    tmp = path.with_name(f".{path.stem}.tmp.{fmt}")
-    if fmt == "gif":
-        first = next(frames)
-        first.save(tmp, save_all=True, append_images=frames, duration=int(round(1000 / fps)), loop=0,
-                   optimize=False)
-    else:
+
+    def write(tmp: Path) -> None:
+        if fmt == "gif":
+            first = next(frames)
+            first.save(tmp, format="GIF", save_all=True, append_images=frames, duration=int(round(1000 / fps)),
+                       loop=0, optimize=False)
+            return
         import imageio_ffmpeg
         writer = imageio_ffmpeg.write_frames(str(tmp), SIZE, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
                                              macro_block_size=8, quality=7)
         writer.send(None)
-        for image in frames:
-            writer.send(image.convert("RGB").tobytes())
-        writer.close()
-    tmp.replace(path)
-    return path
+        try:
+            for image in frames:
+                writer.send(image.convert("RGB").tobytes())
+        finally:
+            writer.close()
+    return write_file(path, write)

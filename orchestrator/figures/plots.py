@@ -11,7 +11,6 @@ with its cycle mean (Fig. 22), zig-zag runs yaw and bias (Figs. 24-25).
 from __future__ import annotations
 
 import gc
-import json
 import math
 from pathlib import Path
 
@@ -23,7 +22,10 @@ import numpy as np  # noqa: E402
 
 from . import fishdraw  # noqa: E402
 from ..results.metrics import FREQUENCY, column, heading, unwrapped_yaw, whole_cycles_window  # noqa: E402
-from ..results.folder import atomic_write, read_columns  # noqa: E402
+from ..errors import UserError  # noqa: E402
+from ..results.folder import read_columns  # noqa: E402
+from ..results.outputs import write_file  # noqa: E402
+from .source import check_drawable, fish_of, read_summary  # noqa: E402
 
 SNAME = {"x": "north x", "y": "east y", "z": "depth z", "phi": "roll phi", "theta": "pitch theta",
          "psi": "yaw psi", "u": "surge u", "v": "sway v", "w": "heave w", "p": "roll rate p",
@@ -31,10 +33,10 @@ SNAME = {"x": "north x", "y": "east y", "z": "depth z", "phi": "roll phi", "thet
 
 
 def _save(fig, path: Path) -> Path:
-    """Write the figure to `path` whole or not at all (rundir.atomic_write)."""
+    """Write the figure to `path` whole or not at all (outputs.write_file)."""
     fig.tight_layout()
     try:
-        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100, format=path.suffix.lstrip(".")))
+        write_file(path, lambda tmp: fig.savefig(tmp, dpi=100, format=path.suffix.lstrip(".")))
     finally:
         plt.close(fig)
         gc.collect()            # a figure is a reference cycle: its renderer's memory is freed only now
@@ -156,7 +158,7 @@ def _outline_ned(fish: dict, frame, i: int) -> list[tuple[np.ndarray, np.ndarray
 
 def track(frame, summary: dict, out: Path) -> list[Path]:
     """Top view with the fish drawn every few seconds; manoeuvre distances annotated."""
-    fish = fishdraw.run_fish(summary)
+    fish = fish_of(summary, out)
     fig, ax = plt.subplots(figsize=(7, 7))
     times, x, y = column(frame, "time"), column(frame, "body.x"), column(frame, "body.y")
     ax.plot(*thinned(y, x), lw=0.8, color="tab:blue", label="track (CG)")
@@ -294,11 +296,20 @@ BY_METRICS = {"forward": [surge_speed], "drift": [surge_speed], "turning": [], "
 def all_figures(run_dir: Path) -> list[Path]:
     """Every figure for a run directory; returns their paths. Only the columns drawn
     (FIGURE_COLUMNS) are read, and of a run longer than FIGURE_ROWS rows every k-th row
-    (memory bounded; extremes between them lost)."""
+    (memory bounded; extremes between them lost). UserError for a damaged run folder
+    (figures.source) or a column a figure draws that the results lack."""
     run_dir = Path(run_dir)
     frame, _ = read_columns(run_dir, FIGURE_COLUMNS, max_rows=FIGURE_ROWS)
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir)
+    check_drawable(frame, (), run_dir / "results.csv")
     figures = list(COMMON)
     for name in summary.get("scenario", {}).get("metrics", []):
         figures += [f for f in BY_METRICS.get(name, []) if f not in figures]
-    return [path for figure in figures for path in figure(frame, summary, run_dir)]
+    drawn = []
+    for figure in figures:
+        try:
+            drawn += figure(frame, summary, run_dir)
+        except KeyError as missing:         # metrics.column: the results have no such column
+            raise UserError(f"{run_dir / 'results.csv'}: no column {missing} (the {figure.__name__} figures "
+                            "draw it)") from None
+    return drawn

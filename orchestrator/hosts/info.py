@@ -5,6 +5,7 @@ and description, as a table or (`--json`) a list of records. NAME is an instance
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -30,12 +31,25 @@ def variables(system: System, fmu_dir: Path, name: str | None = None, causality:
     for instance, path in sources:
         if not path.exists():
             raise UserError(f"{path}: FMU not found")
-        md = read_model_description(str(path))
+        try:
+            md = read_model_description(str(path))
+        except Exception as error:          # fmpy: BadZipFile, KeyError, bare Exception for a bad XML
+            reason = "not a zip archive" if isinstance(error, zipfile.BadZipFile) else type(error).__name__
+            raise UserError(f"{path}: not an FMU ({reason}: no readable modelDescription.xml)") from None
         for v in md.modelVariables:
             if causality is None or v.causality == causality:
                 rows.append(dict(zip(FIELDS, (instance, md.modelName, v.name, v.causality, v.type, v.unit or "",
                                               v.start, v.min, v.max, v.description or ""))))
     return rows
+
+
+def require_fmus(system: System, fmu_dir: Path, what: str = "--fmu-dir") -> None:
+    """UserError naming `what` when `fmu_dir` is no folder or lacks one of `system`'s FMUs."""
+    if not Path(fmu_dir).is_dir():
+        raise UserError(f"{what} {fmu_dir}: no such folder")
+    missing = [f"{c.fmu}.fmu" for c in system.components if not (Path(fmu_dir) / f"{c.fmu}.fmu").is_file()]
+    if missing:
+        raise UserError(f"{what} {fmu_dir}: missing {', '.join(missing)} (python build.py)")
 
 
 def render(rows: list[dict], as_json: bool) -> str:

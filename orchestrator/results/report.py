@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 from pathlib import Path
 
-from .folder import atomic_write
+from ..figures.source import read_summary
+from .outputs import write_file
 
 UNITS = (("_m_s", "m/s"), ("_deg", "deg"), ("_hz", "Hz"), ("_mb", "MB"), ("_s", "s"), ("_m", "m"))
 FIGURES = ("position", "attitude", "velocity_linear", "velocity_angular", "position_error", "attitude_error",
@@ -48,9 +48,9 @@ def _parameter_rows(summary: dict) -> str:
 
 
 def write_report(run_dir: Path) -> Path:
-    """Write run_dir/report.html and return its path."""
+    """Write run_dir/report.html and return its path (UserError for a damaged summary.json)."""
     run_dir = Path(run_dir)
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir)
     scenario = summary.get("scenario", {})
     settings = {k: summary.get(k) for k in ("status", "error", "stop_time_s", "coupling", "base_step_s", "gm_seed")}
     settings.update({f"step.{k}": v for k, v in summary.get("steps_s", {}).items()})
@@ -81,5 +81,5 @@ td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}} img{{max-width:10
 </body></html>
 """
     path = run_dir / "report.html"
-    atomic_write(path, lambda tmp: tmp.write_text(text))
+    write_file(path, lambda tmp: tmp.write_text(text))
     return path

@@ -26,6 +26,7 @@ from ..cosim.master import simulate
 
 from ..cosim.plan import RunOptions, resolve_steps
 from ..results.metrics import BIAS, forward
+from ..results.outputs import write_file
 from ..cosim.monolithic import simulate_monolithic
 from ..scenario.files import Scenario
 from ..cosim.system import System
@@ -108,9 +109,8 @@ def study(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions
 def write_tables(table: pd.DataFrame, out_dir: Path) -> tuple[Path, Path]:
     """verify.csv and verify.md in `out_dir`."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    csv_path, md_path = out_dir / "verify.csv", out_dir / "verify.md"
-    table.to_csv(csv_path, index=False, float_format="%.6g")
-    md_path.write_text(markdown(table) + "\n")
+    csv_path = write_file(out_dir / "verify.csv", lambda tmp: table.to_csv(tmp, index=False, float_format="%.6g"))
+    md_path = write_file(out_dir / "verify.md", lambda tmp: tmp.write_text(markdown(table) + "\n"))
     return csv_path, md_path
 
 

@@ -65,8 +65,12 @@ def crosscheck(system: System, fmu_dir: Path, stop_time: float = 10.0, step: flo
                include=HOSTS, workdir: Path | None = None) -> list[HostRun]:
     """Run the hosts in `include` on CASE and measure their agreement with the
     orchestrator: fmpy.ssp against the orchestrator started as fmpy starts (inputs 0)
-    and, to show what that convention changes, against the usual start."""
-    workdir = Path(workdir or tempfile.mkdtemp(prefix="robofish_interop_"))
+    and, to show what that convention changes, against the usual start. The SSP files
+    and the ecos program's output go to `workdir`, or to a temporary folder removed after."""
+    if workdir is None:
+        with tempfile.TemporaryDirectory(prefix="robofish_interop_") as tmp:
+            return crosscheck(system, fmu_dir, stop_time, step, include, Path(tmp))
+    workdir = Path(workdir)
     single = {c.name: step for c in system.components}
     ssp = write_ssp(system, fmu_dir, workdir / "fish_single_rate.ssp", single, stop_time, CASE)
     jacobi = orchestrator_run(system, fmu_dir, stop_time, single, step)

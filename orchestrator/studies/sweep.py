@@ -122,6 +122,10 @@ def points(grid: list[Axis], rand: list[Axis], samples: int | None, seed: int) -
     """Every point as {axis column: value in the axis's unit}, in a fixed order."""
     if rand and not samples:
         raise UserError("random axes need --samples N (or a '# samples = N' setting)")
+    if samples is not None and samples < 1:
+        raise UserError(f"--samples must be a whole number >= 1, got {samples}")
+    if seed < 0:
+        raise UserError(f"--seed must be a whole number >= 0, got {seed}")
     total = math.prod(len(axis.values) for axis in grid) * (samples if rand else 1)
     if total > MAX_POINTS:
         raise UserError(f"the sweep would have {total:.3g} points, more than the {MAX_POINTS} a sweep may have")
@@ -142,6 +146,25 @@ def points(grid: list[Axis], rand: list[Axis], samples: int | None, seed: int) -
         draws.append(draw)
     combos = itertools.product(*[[(axis.column, v) for v in axis.values] for axis in grid])
     return [dict(combo) | draw for combo in combos for draw in draws]
+
+
+def check_points(scenario: Scenario, axes: list[Axis], options, fmu_dir: Path) -> None:
+    """UserError, before the cluster starts, for what would fail every point: the checks a
+    run makes before its first step (master.CoSimulation: stop time, steps, output
+    interval, --set values, units and ranges; nothing instantiated) on the sweep's common
+    settings, then each axis's values (a grid's every value, a random axis's bounds or
+    choices, a normal's mean) in its unit against the variable's range."""
+    from ..cosim.master import CoSimulation
+    from ..cosim.plan import resolve_parameters
+    from ..cosim.system import fish_system
+
+    sim = CoSimulation(fish_system(), scenario, Path(fmu_dir), options)
+    for axis in axes:
+        kind = "grid" if axis.values else "random"
+        values = axis.values or (axis.arguments[:1] if axis.distribution == "normal" else axis.arguments)
+        for value in values:
+            resolve_parameters(sim.instances, {axis.name: Value(value, axis.unit, f"--{kind} {axis.name}")},
+                               sim.driven)
 
 
 def point_key(scenario_text: str, options: dict, point: dict) -> str:

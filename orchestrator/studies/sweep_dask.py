@@ -12,7 +12,8 @@ import pandas as pd
 
 from ..cosim.system import fish_system
 from ..errors import UserError
-from ..results.folder import atomic_write
+from ..hosts.info import require_fmus
+from ..results.outputs import write_file
 from ..results.report import label_of
 from .sweep import Axis, point_key, points, run_point
 
@@ -88,12 +89,10 @@ def run_sweep(scenario, grid: list[Axis], rand: list[Axis], options, fmu_dir: Pa
         "scenario": str(scenario.path), "points": len(plan), "grid": {a.column: list(a.values) for a in grid},
         "random": {a.column: [a.distribution, *a.arguments] for a in rand}, "samples": scenario.samples,
         "seed": scenario.seed}, indent=2)
-    atomic_write(out / "sweep.json", lambda tmp: tmp.write_text(definition))
+    write_file(out / "sweep.json", lambda tmp: tmp.write_text(definition))
     log(f"{len(plan)} points, {len(done)} already done, {len(todo)} to run")
     if todo:
-        missing = [n for n in FMU_NAMES if not (Path(fmu_dir) / n).exists()]
-        if missing:
-            raise UserError(f"{fmu_dir}: missing {', '.join(missing)} (python build.py)")
+        require_fmus(fish_system(), fmu_dir)
         fmus = {n: (Path(fmu_dir) / n).read_bytes() for n in FMU_NAMES}
         keep = str((out / "runs").resolve()) if keep_runs else None
         from dask.distributed import as_completed
@@ -104,7 +103,7 @@ def run_sweep(scenario, grid: list[Axis], rand: list[Axis], options, fmu_dir: Pa
             for n, future in enumerate(as_completed(futures), start=1):
                 row = future.result()
                 text_row = json.dumps(row, default=_jsonable)
-                atomic_write(out / "points" / f"{row['point']:05d}.json", lambda tmp: tmp.write_text(text_row))
+                write_file(out / "points" / f"{row['point']:05d}.json", lambda tmp: tmp.write_text(text_row))
                 done[row["point"]] = row
                 if progress is not None:
                     progress(n, len(todo))
@@ -121,8 +120,8 @@ def _jsonable(value):
 
 
 def _write_table(table: pd.DataFrame, out: Path) -> None:
-    atomic_write(out / "sweep.csv", lambda tmp: table.to_csv(tmp, index=False))
-    atomic_write(out / "sweep.parquet", lambda tmp: table.to_parquet(tmp, index=False))
+    write_file(out / "sweep.csv", lambda tmp: table.to_csv(tmp, index=False))
+    write_file(out / "sweep.parquet", lambda tmp: table.to_parquet(tmp, index=False))
 
 
 def metric_columns(table: pd.DataFrame, axes: list[Axis]) -> list[str]:
@@ -165,8 +164,6 @@ def plot_sweep(table: pd.DataFrame, grid: list[Axis], rand: list[Axis], out: Pat
         failed = int((table["status"] != "ok").sum())
         ax.set_title(label_of(metric) + (f" ({failed} failed runs not shown)" if failed else ""), fontsize=10)
         fig.tight_layout()
-        path = out / f"sweep_{metric}.png"
-        fig.savefig(path, dpi=110)
+        paths.append(write_file(out / f"sweep_{metric}.png", lambda tmp: fig.savefig(tmp, dpi=110)))
         plt.close(fig)
-        paths.append(path)
     return paths

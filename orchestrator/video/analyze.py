@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import UserError
-from ..results.folder import atomic_write
+from ..results.outputs import writable, write_file
 from . import MAX_PIXELS
 from .figures import STILLS, Still
 from .frames import Footage, open_footage, prefetched
@@ -147,11 +147,13 @@ def orient(lines: list[Midline | None]) -> list[Midline | None]:
 def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float | None = None,
             roi: tuple[int, int, int, int] | None = None, settings: Settings = Settings(),
             overlay_video: bool = False, max_pixels: int = MAX_PIXELS) -> dict:
-    """Analyse the footage at `source`; write the outputs into `out_dir`; return kinematics.json's
-    content, whose `limits` say why it gives no headline figures (`reliable` false): no
-    bout of MIN_CYCLES whole cycles, or fewer than SAMPLES_PER_CYCLE frames a cycle."""
+    """Analyse the footage at `source`; write the outputs into `out_dir` (checked before
+    the analysis); return kinematics.json's content, whose `limits` say why it gives no
+    headline figures (`reliable` false): no bout of MIN_CYCLES whole cycles, or fewer
+    than SAMPLES_PER_CYCLE frames a cycle."""
     footage = open_footage(source, fps)
     _check(footage, source, scale, roi, max_pixels)
+    writable(out_dir, f"--out {out_dir}")         # before the analysis: its work is not lost on a bad folder
     result = track(footage, roi, settings)
     lines = [None if line is None else tip_at_half_contrast(line, result.masks[i])
              for i, line in enumerate(orient(result.lines))]
@@ -230,7 +232,6 @@ def _write_outputs(out_dir: Path, report: dict, footage: Footage, roi, result: T
                    signals: tuple, scale: float | None, overlay_video: bool) -> None:
     """midline.csv, the figures (signals: times, tip, angle, bouts), the overlay if asked
     for, and kinematics.json last (its presence marks a finished analysis)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
     _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, by_frame, footage.fps, scale)
     from .figures import contact_sheet, overlay, signal_figures
     signal_figures(out_dir, *signals, report, scale)
@@ -238,7 +239,7 @@ def _write_outputs(out_dir: Path, report: dict, footage: Footage, roi, result: T
     if overlay_video:
         overlay(out_dir / "overlay.mp4", footage, roi, result.masks, lines, by_frame)
     text = json.dumps(report, indent=2)
-    atomic_write(out_dir / "kinematics.json", lambda tmp: tmp.write_text(text))
+    write_file(out_dir / "kinematics.json", lambda tmp: tmp.write_text(text))
 
 
 HEADLINE = ("tail_beat_frequency_hz", "tail_beat_frequency_uncertainty_hz", "tail_beat_frequency_zero_crossing_hz",
@@ -383,7 +384,7 @@ def _write_midline_csv(path: Path, lines, centroids, by_frame: dict, fps: float,
             for k, (x, y) in enumerate(line.points):
                 row[f"midline_x_{k:02d} [px]"], row[f"midline_y_{k:02d} [px]"] = x, y
         rows.append(row)
-    atomic_write(path, lambda tmp: pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.4f"))
+    write_file(path, lambda tmp: pd.DataFrame(rows).to_csv(tmp, index=False, float_format="%.4f"))
 
 
 def emit_scenario(path: Path, report: dict, source: str, fish_length_m: float | None) -> Path:
@@ -413,5 +414,5 @@ def emit_scenario(path: Path, report: dict, source: str, fish_length_m: float | 
               f"0,{frequency:.6g},{angle:.6g}"]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda tmp: tmp.write_text("\n".join(lines) + "\n"))
+    write_file(path, lambda tmp: tmp.write_text("\n".join(lines) + "\n"))
     return path

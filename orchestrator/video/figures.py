@@ -10,7 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..results.folder import atomic_write
+from ..results.outputs import write_file
+from .output import check_video, open_video, write_image
 
 
 GREEN, RED, BLUE, YELLOW, MAGENTA = (60, 200, 60), (40, 40, 230), (230, 120, 30), (30, 220, 230), (220, 60, 220)
@@ -42,7 +43,7 @@ def signal_figures(out_dir: Path, times, tip, angle, bouts, report: dict, scale:
     a.set_title(f"{headline}\n{len(bouts)} bout(s): green counted, grey too short; lines: upward zero crossings",
                 fontsize=9)
     fig.tight_layout()
-    atomic_write(out_dir / "tail_signal.png", lambda tmp: fig.savefig(tmp, dpi=110))
+    write_file(out_dir / "tail_signal.png", lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
     longest = max((bout for bout in bouts if bout.cycles is not None), key=lambda bout: bout.last - bout.first)
     freqs, spectrum = longest.cycles.spectrum
@@ -56,7 +57,7 @@ def signal_figures(out_dir: Path, times, tip, angle, bouts, report: dict, scale:
     ax.set_title(f"longest bout ({times[longest.first]:.2f}-{times[longest.last - 1]:.2f} s): spectral peak "
                  f"{peak:.3f} Hz, zero crossings {longest.cycles.frequency_zero_crossing_hz:.3f} Hz", fontsize=9)
     fig.tight_layout()
-    atomic_write(out_dir / "spectrum.png", lambda tmp: fig.savefig(tmp, dpi=110))
+    write_file(out_dir / "spectrum.png", lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
 
 
@@ -124,21 +125,22 @@ def contact_sheet(path: Path, stills: dict, masks, lines, measures: dict, tiles:
         cv2.putText(tile, f"frame {i}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1)
         r, c = divmod(n, 4)
         sheet[r * size:(r + 1) * size, c * size:(c + 1) * size] = tile
-    atomic_write(path, lambda tmp: cv2.imwrite(str(tmp), sheet))
+    write_file(path, lambda tmp: write_image(tmp, sheet))
 
 
 def overlay(path: Path, footage, roi, masks, lines, measures: dict) -> None:
     """Every frame annotated, as an mp4 (written whole or not at all)."""
     def write(tmp: Path) -> None:
-        writer = None
+        writer, count = None, 0
         try:
             for i, frame in enumerate(footage.frames(roi)):
                 image = annotate(frame, masks[i], lines[i], measures.get(i))
                 if writer is None:
-                    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), footage.fps,
-                                             (image.shape[1], image.shape[0]))
+                    writer = open_video(tmp, "mp4v", footage.fps, (image.shape[1], image.shape[0]), True)
                 writer.write(image)
+                count += 1
         finally:
             if writer is not None:
                 writer.release()
-    atomic_write(path, write)
+        check_video(tmp, count)
+    write_file(path, write)

@@ -23,7 +23,11 @@ from scipy.signal import detrend
 from ..figures import fishdraw
 from ..figures.animate import frames_of
 from ..errors import UserError
-from ..results.folder import atomic_write, read_results
+from ..figures.source import check_drawable, fish_of, read_summary
+from ..results.folder import read_results
+from ..results.outputs import writable, write_file
+from . import MAX_PIXELS
+from .output import check_video, open_video, write_image
 from .kinematics import peak_to_peak, upward_crossings
 
 SUPERSAMPLE = 4            # the silhouette is drawn at 4x and averaged down (anti-aliasing)
@@ -144,8 +148,10 @@ class Scene:
 
     def __init__(self, run_dir: Path, look: Look, start: float = 0.0, duration: float | None = None):
         frame, _ = read_results(run_dir)
-        summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
-        self.fish, self.look = fishdraw.run_fish(summary), look
+        self.fish, self.look = fish_of(read_summary(run_dir, required=False), run_dir), look
+        check_drawable(frame, ["body.x", "body.y", "body.psi"]
+                       + [f"propulsion.theta_{j}" for j in range(1, len(self.fish.link_lengths) + 1)],
+                       run_dir / "results.csv")
         data = frames_of(frame, look.fps)
         keep = data["time"] >= start - 1e-9
         if duration is not None:
@@ -213,57 +219,77 @@ def shade(fish_cover: np.ndarray, bottom: np.ndarray, look: Look, t: float, dura
 
 
 def write_video(path: Path, frames, fps: float, size: tuple[int, int]) -> int:
-    """Write grey frames to an mp4/avi (OpenCV) or a folder of PNGs; returns the count."""
+    """Write grey frames to an mp4/avi/mov (OpenCV) or a folder of PNGs, each file whole
+    or not at all; returns the count. A write that fails is an OSError naming its file."""
     path = Path(path)
-    if path.suffix.lower() in (".mp4", ".avi", ".mov"):
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise UserError(f"{path}: cannot create its folder ({error.strerror})") from None
-        fourcc = cv2.VideoWriter_fourcc(*("MJPG" if path.suffix.lower() == ".avi" else "mp4v"))
+    if path.suffix.lower() in VIDEO_SUFFIXES:
         count = 0
 
-        def write(tmp: Path) -> None:          # whole or not at all
+        def write(tmp: Path) -> None:
             nonlocal count
-            writer = cv2.VideoWriter(str(tmp), fourcc, fps, size, False)
-            if not writer.isOpened():
-                raise UserError(f"{path}: OpenCV cannot write this video format")
+            writer = open_video(tmp, "MJPG" if path.suffix.lower() == ".avi" else "mp4v", fps, size, False)
             try:
                 for _, image in frames:
                     writer.write(image)
                     count += 1
             finally:
                 writer.release()
-        atomic_write(path, write)
+            check_video(tmp, count)
+        write_file(path, write)
         return count
-    if path.suffix:
-        raise UserError(f"{path}: write .mp4, .avi, .mov or a folder for PNG frames")
-    path.mkdir(parents=True, exist_ok=True)
     count = 0
     for _, image in frames:
-        cv2.imwrite(str(path / f"frame_{count:05d}.png"), image)
+        write_file(path / f"frame_{count:05d}.png", lambda tmp: write_image(tmp, image))
         count += 1
     return count
 
 
-def render_video(run_dir: Path, out: Path | None, look: Look, start: float = 0.0,
-                 duration: float | None = None) -> tuple[Path, dict]:
-    """Render `run_dir` to `out` (default RUN_DIR/footage.mp4) and its truth JSON."""
-    run_dir = Path(run_dir)
-    if not (run_dir / "results.csv").exists():
-        raise UserError(f"{run_dir}: not a run directory (it has no results.csv)")
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov")
+FLOAT_OPTIONS = {"noise": "--noise", "blur": "--blur", "texture": "--texture", "lighting_drift": "--lighting-drift"}
+
+
+def check_look(look: Look) -> None:
+    """UserError for a look no footage can have: a frame under 32 px a side or over
+    MAX_PIXELS, a rate or scale that is no positive finite number, noise, blur or texture
+    that is negative or not finite, a lighting drift outside [0, 1), a negative seed."""
     for name in ("width", "height"):
         if getattr(look, name) < 32:
             raise UserError(f"--size: {name} must be at least 32 px")
+    if look.width * look.height > MAX_PIXELS:
+        raise UserError(f"--size {look.width}x{look.height}: {look.width * look.height:.3g} pixels, more than the "
+                        f"{MAX_PIXELS} (3840x2160) a frame may have")
     if not (math.isfinite(look.fps) and look.fps > 0) or (
             look.scale is not None and not (math.isfinite(look.scale) and look.scale > 0)):
         raise UserError(f"--fps and --scale must be positive finite numbers, got {look.fps:g} and {look.scale}")
-    if min(look.noise, look.blur, look.texture, look.lighting_drift) < 0 or look.lighting_drift >= 1:
-        raise UserError("--noise, --blur and --texture must be >= 0 and --lighting-drift in [0, 1)")
+    for field, option in FLOAT_OPTIONS.items():
+        value = getattr(look, field)
+        if not (math.isfinite(value) and value >= 0):
+            raise UserError(f"{option} must be a finite number >= 0, got {value:g}")
+    if look.lighting_drift >= 1:
+        raise UserError(f"--lighting-drift must be below 1, got {look.lighting_drift:g}")
+    if look.seed < 0:
+        raise UserError(f"--seed must be >= 0, got {look.seed}")
+
+
+def render_video(run_dir: Path, out: Path | None, look: Look, start: float = 0.0,
+                 duration: float | None = None) -> tuple[Path, dict]:
+    """Render `run_dir` to `out` (default RUN_DIR/footage.mp4) and its truth JSON; every
+    option and the output's folder are checked before the first frame."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "results.csv").exists():
+        raise UserError(f"{run_dir}: not a run directory (it has no results.csv)")
+    check_look(look)
+    if not (math.isfinite(start) and start >= 0):
+        raise UserError(f"--start must be a finite time >= 0 s, got {start:g}")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise UserError(f"--duration must be a finite time > 0 s, got {duration:g}")
     out = Path(out) if out else run_dir / "footage.mp4"
+    if out.suffix and out.suffix.lower() not in VIDEO_SUFFIXES:
+        raise UserError(f"--out {out}: write .mp4, .avi, .mov or a folder for PNG frames")
     scene = Scene(run_dir, look, start, duration)
+    writable(out.parent if out.suffix else out, f"--out {out}")
     write_video(out, scene.frames(), look.fps, (look.width, look.height))
     truth = scene.truth
     truth_path = out.with_name(out.name + ".truth.json") if out.suffix else out / "truth.json"
-    truth_path.write_text(json.dumps(truth, indent=2))
+    write_file(truth_path, lambda tmp: tmp.write_text(json.dumps(truth, indent=2)))
     return out, truth
