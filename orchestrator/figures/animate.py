@@ -24,7 +24,7 @@ from . import fishdraw
 from ..errors import UserError
 from ..results.folder import read_results
 from ..results.outputs import writable, write_file
-from .source import check_drawable, fish_of, read_summary
+from .source import check_drawable, read_summary
 
 VIEWS = ("top", "3d")
 FORMATS = ("gif", "mp4")
@@ -157,7 +157,7 @@ def animate(run_dir: Path, view: str = "top", fmt: str = "gif", fps: float = 25.
         raise UserError(f"view must be one of {', '.join(VIEWS)} and format one of {', '.join(FORMATS)}")
     run_dir = Path(run_dir)
     frame, _ = read_results(run_dir)
-    fish = fish_of(read_summary(run_dir, required=False), run_dir)
+    fish = fishdraw.run_fish(read_summary(run_dir, required=False))
     joints = [f"propulsion.theta_{j}" for j in range(1, len(fish.link_lengths) + 1)]
     check_drawable(frame, [f"body.{n}" for n in ("x", "y", "z", "phi", "theta", "psi", "u")] + joints,
                    run_dir / "results.csv")

@@ -25,7 +25,7 @@ from ..results.metrics import FREQUENCY, column, heading, unwrapped_yaw, whole_c
 from ..errors import UserError  # noqa: E402
 from ..results.folder import read_columns  # noqa: E402
 from ..results.outputs import write_file  # noqa: E402
-from .source import check_drawable, fish_of, read_summary  # noqa: E402
+from .source import check_drawable, read_summary  # noqa: E402
 
 SNAME = {"x": "north x", "y": "east y", "z": "depth z", "phi": "roll phi", "theta": "pitch theta",
          "psi": "yaw psi", "u": "surge u", "v": "sway v", "w": "heave w", "p": "roll rate p",
@@ -158,7 +158,7 @@ def _outline_ned(fish: dict, frame, i: int) -> list[tuple[np.ndarray, np.ndarray
 
 def track(frame, summary: dict, out: Path) -> list[Path]:
     """Top view with the fish drawn every few seconds; manoeuvre distances annotated."""
-    fish = fish_of(summary, out)
+    fish = fishdraw.run_fish(summary)
     fig, ax = plt.subplots(figsize=(7, 7))
     times, x, y = column(frame, "time"), column(frame, "body.x"), column(frame, "body.y")
     ax.plot(*thinned(y, x), lw=0.8, color="tab:blue", label="track (CG)")

@@ -1,7 +1,7 @@
 """What the drawing commands (plot, animate, render-video) read from a run folder,
-checked: a summary.json that is a JSON object with the records they use, a fish they
-can draw, results whose time is finite and increasing and whose drawn columns are there
-with a number in every row. Anything else is a UserError naming the file and what is
+checked: a summary.json that is a JSON object with the records they use and a fish
+they can draw, results whose time is finite and never decreases and whose drawn
+columns are there with a number in every row. Anything else is a UserError naming the file and what is
 wrong (never its content)."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robofish.parameters import Fish, flatten
+from robofish.parameters import flatten
 
 from . import fishdraw
 from ..errors import UserError
@@ -20,7 +20,8 @@ RECORDS = ("scenario", "metrics", "parameters", "parameters_as_written", "steps_
 
 def read_summary(run_dir: Path, required: bool = True) -> dict:
     """run_dir/summary.json as a dict ({} when it is missing and not `required`);
-    UserError for one that is no JSON object or whose records (RECORDS) are no objects."""
+    UserError for one that is no JSON object, whose records (RECORDS) are no objects or
+    whose fish cannot be drawn."""
     path = Path(run_dir) / "summary.json"
     if not path.exists() and not required:
         return {}
@@ -40,6 +41,7 @@ def read_summary(run_dir: Path, required: bool = True) -> dict:
             raise UserError(f"{path}: its '{key}' is a {type(summary[key]).__name__}, not an object")
     if not all(isinstance(name, str) for name in _list(summary.get("scenario", {}).get("metrics", []))):
         raise UserError(f"{path}: its scenario's 'metrics' is not a list of names")
+    _check_fish(summary, path)
     return summary
 
 
@@ -48,16 +50,14 @@ def _list(value) -> list:
     return value if isinstance(value, list) else [None]
 
 
-def fish_of(summary: dict, run_dir: Path) -> Fish:
-    """The run's fish (fishdraw.run_fish); UserError when its record is no fish's geometry."""
+def _check_fish(summary: dict, path: Path) -> None:
+    """UserError when the summary's fish record (fishdraw.run_fish) is no fish's geometry."""
     try:
-        fish = fishdraw.run_fish(summary)
-        finite = all(np.isfinite(value) for _, value, _ in flatten(fish))
+        finite = all(np.isfinite(value) for _, value, _ in flatten(fishdraw.run_fish(summary)))
     except (TypeError, ValueError, KeyError, AttributeError):
         finite = False
     if not finite:
-        raise UserError(f"{Path(run_dir) / 'summary.json'}: its 'fish' record is not the geometry of a fish")
-    return fish
+        raise UserError(f"{path}: its 'fish' record is not the geometry of a fish")
 
 
 def check_drawable(table, names, path: Path) -> None:

@@ -3,5 +3,6 @@ of real or synthetic footage (frames -> segment -> midline -> kinematics -> anal
 import os
 
 os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")     # ffmpeg's own messages (e.g. 'moov atom not found') off
+os.environ.setdefault("OPENCV_LOG_LEVEL", "ERROR")        # its warnings too: a failed write is one error line (output.py)
 
 MAX_PIXELS = 3840 * 2160      # frame (or --roi) pixels analysed at once, 4K UHD: --max-pixels raises it

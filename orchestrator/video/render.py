@@ -23,7 +23,7 @@ from scipy.signal import detrend
 from ..figures import fishdraw
 from ..figures.animate import frames_of
 from ..errors import UserError
-from ..figures.source import check_drawable, fish_of, read_summary
+from ..figures.source import check_drawable, read_summary
 from ..results.folder import read_results
 from ..results.outputs import writable, write_file
 from . import MAX_PIXELS
@@ -148,7 +148,7 @@ class Scene:
 
     def __init__(self, run_dir: Path, look: Look, start: float = 0.0, duration: float | None = None):
         frame, _ = read_results(run_dir)
-        self.fish, self.look = fish_of(read_summary(run_dir, required=False), run_dir), look
+        self.fish, self.look = fishdraw.run_fish(read_summary(run_dir, required=False)), look
         check_drawable(frame, ["body.x", "body.y", "body.psi"]
                        + [f"propulsion.theta_{j}" for j in range(1, len(self.fish.link_lengths) + 1)],
                        run_dir / "results.csv")
