@@ -23,6 +23,9 @@ writing what it computed. --debug shows the traceback.
 """
 from __future__ import annotations
 
+from .stopping import exit_at_once_while_starting
+exit_at_once_while_starting(__name__)      # a signal during the imports below: one line, 130 or 143
+
 import argparse
 import math
 import os
@@ -34,6 +37,7 @@ from pathlib import Path
 from .hosts.fmu_builder import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
 from .waiting import announced
 from .errors import UserError
+from .stopping import exceptions_for_signals, exit_code, signal_name
 from .cosim.plan import RunOptions
 from .results.folder import prepare
 from .scenario.files import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
@@ -536,16 +540,17 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
     try:
-        args = build_parser().parse_args(argv)
-        return args.func(args)
+        with exceptions_for_signals():          # SIGTERM too unwinds: every temporary is removed
+            args = build_parser().parse_args(argv)
+            return args.func(args)
     except UserError as error:
         if debug:
             raise
         print(f"orchestrator: error: {error}", file=sys.stderr)
         return error.exit_code
-    except KeyboardInterrupt:
-        print("orchestrator: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as interrupt:      # Ctrl-C, or SIGTERM (stopping.Terminated)
+        print(f"orchestrator: {signal_name(exit_code(interrupt) - 128)}", file=sys.stderr)
+        return exit_code(interrupt)
     except BrokenPipeError:     # the reader of our output left (`... | head`): what was written stays
         sys.stdout = open(os.devnull, "w")
         return 141              # 128 + SIGPIPE, as a shell reports it

@@ -1,10 +1,13 @@
 """One run of a scenario into its run directory, as `orchestrator run` and the GUI do
 it: simulate (co-simulation, or the monolithic reference when `fmu_dir` is None), write
 results.csv and summary.json, then the figures and report.html. What an earlier run
-left in the folder is removed first (rundir.clear_run_outputs)."""
+left in the folder stays until this run has its results.csv in place (or fails to
+write it): a run refused or stopped before its first step leaves the folder as it was,
+one that ran leaves no older results beside its own (folder.remove_stale_outputs)."""
 from __future__ import annotations
 
 import os
+import signal
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -15,7 +18,7 @@ from .figures.fishdraw import fish_geometry
 from .cosim.master import simulate
 from .cosim.plan import RunOptions
 from .results.metrics import compute
-from .results.folder import clear_run_outputs, versions, write_results, write_summary
+from .results.folder import remove_stale_outputs, versions, write_results, write_summary
 from .scenario.files import Scenario
 from .cosim.system import fish_system
 from .stopping import StopRequests
@@ -27,13 +30,12 @@ SUMMARY_SCHEMA = 2      # summary.json's layout: 2 keeps the metrics in their ow
 def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Path | None,
             progress: Callable[[int, int], None] | None = None, plots: bool = True, quiet: bool = True) -> dict:
     """Run `scenario` into `out_dir`; return the summary (also when the run failed or was
-    interrupted: its results up to the last good step are written). RunError if it
-    failed before its first step, KeyboardInterrupt if it was stopped there (summary.json
-    then holds only the reason); Interrupted for a stop asked for once the run had ended,
-    after results.csv and summary.json (not the figures). Unless `quiet`, a terminal
-    hears of a wait over 2 s for the results or the figures."""
+    interrupted: its results up to the last good step are written). UserError or
+    RunError if it was refused or failed before its first step, Interrupted if it was
+    stopped there (the folder then is as it was) or once the run had ended, after
+    results.csv and summary.json (not the figures). Unless `quiet`, a terminal hears of a
+    wait over 2 s for the results or the figures."""
     start = time.perf_counter()
-    clear_run_outputs(out_dir)
     base = {"schema_version": SUMMARY_SCHEMA,
             "scenario": {"file": str(scenario.path), "name": scenario.name, "description": scenario.description,
                          "sha256": scenario.sha256, "metrics": list(scenario.metrics)},
@@ -57,7 +59,8 @@ def execute(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Pat
 def _simulate(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: Path | None,
               progress: Callable[[int, int], None] | None, quiet: bool, base: dict, stop: StopRequests):
     """The run's RunResult: a co-simulation of the FMUs in `fmu_dir`, or the monolithic
-    reference when it is None. Before a first step, summary.json says why there is none."""
+    reference when it is None; Interrupted for a stop before its first step (the folder
+    untouched: nothing was simulated)."""
     try:
         if fmu_dir is None:
             from .cosim.monolithic import simulate_monolithic      # scipy: 1 s to import, only when asked
@@ -65,12 +68,9 @@ def _simulate(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: P
                 return simulate_monolithic(fish_system(), scenario, options, stop)
         spool = Path(out_dir) / f".rows.{os.getpid()}"     # the rows on disk while the run runs
         return simulate(fish_system(), scenario, fmu_dir, replace(options, spool=spool), progress, stop)
-    except RunError as error:
-        write_summary(out_dir, {"status": "failed", "error": str(error), **base})
-        raise
     except KeyboardInterrupt:
-        write_summary(out_dir, {"status": "interrupted", "error": f"{stop.reason()} before the first step", **base})
-        raise
+        raise Interrupted(f"{stop.reason()} before the first step: {out_dir} is left as it was",
+                          stop.requested or signal.SIGINT) from None
 
 
 def _record(result, scenario: Scenario, options: RunOptions, out_dir: Path, base: dict, start: float,
@@ -82,8 +82,10 @@ def _record(result, scenario: Scenario, options: RunOptions, out_dir: Path, base
     except OSError as error:                     # a full disk: no results, the summary says why
         reason = f"cannot write {Path(out_dir) / 'results.csv'}: {error.strerror or error}"
         result.discard()                         # the spooled rows' space, for the summary
+        remove_stale_outputs(out_dir)
         _try_summary(out_dir, {"status": "failed", "error": reason, **base})
         raise RunError(reason) from None
+    remove_stale_outputs(out_dir, written=("results.csv",))
     wall = time.perf_counter() - start
     simulated = float(result.columns["time"][-1])
     summary = {

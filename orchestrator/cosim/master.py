@@ -69,6 +69,13 @@ class _Instance:
     schedule: Schedule | None = None                   # their values at each step
     initialized: bool = False
     busy: float = 0.0                                          # wall time in set + doStep + get [s]
+    swapped: Path | None = None                        # the FMU file a scenario's '# fmu.NAME' put in
+
+    @property
+    def label(self) -> str:
+        """The instance in a message: its name, with the file of an FMU swapped in (a
+        user's: its Python may raise)."""
+        return f"{self.name} (FMU {self.swapped})" if self.swapped else self.name
 
 
 def _logger(messages: list[str]):
@@ -104,7 +111,8 @@ def _load(system: System, fmu_dir: Path, swapped: dict[str, tuple[Path, str]] | 
             raise UserError(f"{path}: incomplete FMU, {missing} missing; rebuild with 'python build.py --force'")
         if where is not None:
             _check_fits(system, comp.name, md, f"{where}: {path.name}")
-        instances.append(_Instance(comp.name, md, {v.name: v for v in md.modelVariables}, comp.step, 1))
+        instances.append(_Instance(comp.name, md, {v.name: v for v in md.modelVariables}, comp.step, 1,
+                                   swapped=path if where is not None else None))
         paths[comp.name] = str(path)
     return instances, paths
 
@@ -339,36 +347,46 @@ def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpti
 
 def _simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions,
               progress: Callable[[int, int], None] | None, stop: StopRequests) -> RunResult:
-    """simulate() with its stop requests installed."""
+    """simulate() with its stop requests installed. A second stop request ends the
+    loading of the FMUs or a step at once (`stop.hurry`), never the storing of rows."""
     load_start = time.perf_counter()
-    sim = CoSimulation(system, scenario, fmu_dir, options)
+    stop.hurry = True
+    try:
+        sim = CoSimulation(system, scenario, fmu_dir, options)
+        state = _SavedStatePlan(options, sim)    # refused here, before the FMUs load, when it does not fit
+    finally:
+        stop.hurry = False
     grid, instance_list = sim.grid, sim.instance_list
     base, n_ticks, out_ratio = grid.base, grid.n_ticks, grid.out_ratio
     results = ResultRows(sim.columns, options.spool)
     status, error = "ok", None
     sim_start = load_start
     try:
+        stop.hurry = True
         sim.start()
-        first_tick, save_at, print_of = _saved_state_plan(options, instance_list, system, grid.steps, sim.coupling,
-                                                          sim.values, base, n_ticks, sim.signal, sim.published)
+        first_tick = state.restore()
+        stop.hurry = False
+        if stop.requested:                   # asked for while the FMUs loaded: nothing simulated
+            raise KeyboardInterrupt
         results.append(first_tick * base, sim.signal)
         sim_start = time.perf_counter()
         source = sim.visible
         for k in range(first_tick, n_ticks):
             if stop.requested:
                 raise KeyboardInterrupt
+            stop.hurry = True
             sim.tick(k)
+            stop.hurry = False
             if (k + 1) % out_ratio == 0 or k + 1 == n_ticks:
                 sim.check_finite((k + 1) * base)
                 results.append((k + 1) * base, source)
-            if k + 1 == save_at:
-                saved_state.write(options.save_state[1], save_at, base, print_of(save_at),
-                                  {i.name: i.slave for i in instance_list}, sim.signal, sim.published)
+            if k + 1 == state.save_at:
+                state.write()
             if progress is not None and k % 1000 == 0:
                 progress(k, n_ticks)
         results.store()
-    except RunError as failure:
-        status, error = "failed", str(failure)
+    except RunError as failure:             # a second stop request inside an FMU's Python fails its call
+        status, error = ("interrupted", stop.reason()) if stop.insisted else ("failed", str(failure))
     except KeyboardInterrupt:
         status, error = "interrupted", stop.reason()
     except UserError:                       # a saved state that does not fit: nothing ran
@@ -382,6 +400,7 @@ def _simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpt
             raise
         status, error = "failed", f"{failure}; FMU messages: {_messages(instance_list)}"
     finally:
+        stop.hurry = False
         sim_end = time.perf_counter()
         sim.close()
     if status != "ok" and results.count == 0:      # stopped before its first row
@@ -397,29 +416,52 @@ def _simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpt
                      instance_time_s={i.name: i.busy for i in instance_list})
 
 
-def _saved_state_plan(options: RunOptions, instance_list, system: System, steps, coupling: str, values, base: float,
-                      n_ticks: int, signal: np.ndarray, published: np.ndarray):
-    """(first tick, tick to save at or None, fingerprint of a tick) of a run with
-    --resume / --save-state (saved_state.py); a resumed run's FMUs and signals are set from
-    its file here."""
-    schedules = {i.name: (i.schedule, i.ratio) for i in instance_list}
+class _SavedStatePlan:
+    """A run's --save-state and --resume (saved_state.py), checked when made, before the
+    FMUs load: the save time on the grid and within the run, its file's folder writable,
+    the state to resume from whole and saved from this very run (its FMU files included).
+    `restore` sets the started FMUs from it, `write` saves them at `save_at`."""
 
-    def print_of(tick: int) -> str:
-        return saved_state.fingerprint(system.kinds(), steps, coupling, values, schedules, tick)
-    save_at = (saved_state.save_tick(options.save_state[0], base, [i.ratio for i in instance_list], n_ticks)
-               if options.save_state else None)
-    first = 0
-    if options.resume is not None:
-        document = saved_state.read(options.resume)
-        first = saved_state.restore(document, options.resume, print_of(int(document["tick"])),
-                                    {i.name: i.slave for i in instance_list}, signal, published)
-        if first >= n_ticks:
-            raise UserError(f"--resume: {options.resume} was saved at t = {first * base:g} s, at or after this "
-                            f"run's stop time {n_ticks * base:g} s")
-    if save_at is not None and save_at <= first:
-        raise UserError(f"--save-state: t = {save_at * base:g} s is before the resumed state's {first * base:g} s")
-    return first, save_at, print_of
+    def __init__(self, options: RunOptions, sim: CoSimulation) -> None:
+        self.options, self.sim = options, sim
+        grid = sim.grid
+        self.fmus = {i.name: (i.md.guid, sim.paths[i.name]) for i in sim.instance_list}
+        self.save_at = self.document = None
+        if options.save_state:
+            self.save_at = saved_state.save_tick(options.save_state[0], grid.base,
+                                                 [i.ratio for i in sim.instance_list], grid.n_ticks)
+            saved_state.check_target(options.save_state[1])
+        first = 0
+        if options.resume is not None:
+            self.document = saved_state.read(options.resume)
+            first = self.document["tick"]
+            if first >= grid.n_ticks:
+                raise UserError(f"--resume: {options.resume} was saved at t = {first * grid.base:g} s, at or after "
+                                f"this run's stop time {grid.n_ticks * grid.base:g} s")
+            saved_state.check_fits(self.document, options.resume, self.fingerprint(first), sorted(self.fmus),
+                                   len(sim.signal))
+        if self.save_at is not None and self.save_at <= first:
+            raise UserError(f"--save-state: t = {self.save_at * grid.base:g} s is before the resumed state's "
+                            f"{first * grid.base:g} s")
 
+    def fingerprint(self, tick: int) -> str:
+        sim = self.sim
+        schedules = {i.name: (i.schedule, i.ratio) for i in sim.instance_list}
+        return saved_state.fingerprint(self.fmus, sim.grid.steps, sim.coupling, sim.values, schedules, tick)
+
+    def restore(self) -> int:
+        """The first tick: the resumed state's, its FMUs and signals set (0 without --resume)."""
+        if self.document is None:
+            return 0
+        return saved_state.restore(self.document, self.options.resume, self._slaves(), self.sim.signal,
+                                   self.sim.published)
+
+    def write(self) -> None:
+        saved_state.write(self.options.save_state[1], self.save_at, self.sim.grid.base,
+                          self.fingerprint(self.save_at), self._slaves(), self.sim.signal, self.sim.published)
+
+    def _slaves(self) -> dict:
+        return {i.name: i.slave for i in self.sim.instance_list}
 
 
 def _initialise(inst: _Instance, origins: dict[str, str]) -> None:
@@ -430,10 +472,10 @@ def _initialise(inst: _Instance, origins: dict[str, str]) -> None:
     except FMICallException as error:
         detail = _one_line(inst.messages) or str(error)
         if error.status != fmi2Error:
-            raise RunError(f"{inst.name}: exitInitializationMode failed: {detail}") from None
+            raise RunError(f"{inst.label}: exitInitializationMode failed: {detail}") from None
         named = [name for name in origins if re.search(rf"\b{name}\b", detail)]
         where = origins[named[0]] if named else ", ".join(sorted(set(origins.values()))) or "the defaults"
-        raise UserError(f"{where}: {detail}") from None
+        raise UserError(f"{where}: {detail}" + (f" ({inst.label})" if inst.swapped else "")) from None
 
 
 def _one_line(messages: list[str]) -> str:
@@ -443,11 +485,11 @@ def _one_line(messages: list[str]) -> str:
 
 def _failure(inst: _Instance, t: float, call: str) -> str:
     detail = _one_line(inst.messages) or "no message"
-    return f"{inst.name}: {call} from t = {t:g} s failed: {detail}"
+    return f"{inst.label}: {call} from t = {t:g} s failed: {detail}"
 
 
 def _messages(instances: list[_Instance]) -> str:
-    return " ".join("; ".join(f"{i.name}: {m}" for i in instances for m in i.messages[-2:]).split()) or "none"
+    return " ".join("; ".join(f"{i.label}: {m}" for i in instances for m in i.messages[-2:]).split()) or "none"
 
 
 def _shutdown(instances: list[_Instance]) -> None:

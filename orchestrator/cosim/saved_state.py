@@ -5,12 +5,14 @@
 
 The file (JSON, written to a temporary name and renamed) holds every FMU's serialized
 state (fmi2SerializeFMUstate: everything its model changes while stepping, see
-fmu_src/robofish_fmi.py), the master's signal vectors and the tick, and a fingerprint
-of what the continuation depends on: the components, their steps, the coupling, the
-parameter values and the scenario's inputs up to T. A resumed run starts at T, from the
-restored FMUs, and its results from T on are those of the run that was never stopped,
-bit for bit. It may run to another stop time (continue a long run), with another output
-interval, or with other inputs after T (fork what-if runs from one state).
+fmu_src/robofish_fmi.py), the master's signal vectors and the tick, a fingerprint of
+what the continuation depends on: the FMUs loaded (each one's GUID and the sha256 of its
+file: another FMU swapped in is another run), their steps, the coupling, the parameter
+values and the scenario's inputs up to T, and a checksum of all that (a damaged file is
+refused before any step, not resumed into other results). A resumed run starts at T,
+from the restored FMUs, and its results from T on are those of the run that was never
+stopped, bit for bit. It may run to another stop time (continue a long run), with
+another output interval, or with other inputs after T (fork what-if runs from one state).
 """
 from __future__ import annotations
 
@@ -23,28 +25,51 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import RunError, UserError
+from .fmu_cache import file_hash
 
-FORMAT = "robofish-saved-state/1"
+FORMAT = "robofish-saved-state/2"     # /1 had no checksum nor the FMU files in its fingerprint
 
 
 def save_tick(time: float, base: float, ratios: list[int], n_ticks: int) -> int:
     """The tick of the save time [s]: a communication point of every FMU within the run."""
+    end = n_ticks * base
+    if not 0 < time <= end * (1 + 1e-12):          # before rounding: 1e308 s is no tick
+        raise UserError(f"--save-state: t = {time:g} s is outside the run (0, {end:g}] s")
     tick = round(time / base)
     common = math.lcm(*ratios)
     if not math.isclose(tick * base, time, rel_tol=0.0, abs_tol=1e-9 * max(1.0, time)) or tick % common:
         raise UserError(f"--save-state: t = {time:g} s is not a communication point of every FMU "
                         f"(a multiple of {common * base:g} s)")
-    if not 0 < tick <= n_ticks:
-        raise UserError(f"--save-state: t = {time:g} s is outside the run (0, {n_ticks * base:g}] s")
     return tick
 
 
-def fingerprint(kinds: dict[str, str], steps: dict[str, float], coupling: str, values: dict, schedules: dict,
-                tick: int) -> str:
-    """sha256 of what a continuation from `tick` depends on (module docstring); `schedules`
-    maps an instance to (its master.Schedule or None, its ratio)."""
-    digest = hashlib.sha256(json.dumps({"kinds": kinds, "steps": steps, "coupling": coupling,
+def check_target(path: Path) -> None:
+    """UserError unless a state file can be written at `path` (its folder exists and takes
+    a file of this process): checked before the first step, not found out at T."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"--save-state: {path} is a folder; name the state file to write")
+    probe = _temporary(path)
+    try:
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        raise UserError(f"--save-state: cannot write {path}: {error.strerror or error}") from None
+
+
+def _temporary(path: Path) -> Path:
+    """The name `path` is written to before it is renamed (folder.TEMPORARY's pattern)."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def fingerprint(fmus: dict[str, tuple[str, str]], steps: dict[str, float], coupling: str, values: dict,
+                schedules: dict, tick: int) -> str:
+    """sha256 of what a continuation from `tick` depends on (module docstring); `fmus` maps
+    an instance to (its FMU's GUID, the FMU's file), `schedules` to (its master.Schedule or
+    None, its ratio)."""
+    loaded = {name: [guid, file_hash(Path(path))] for name, (guid, path) in fmus.items()}
+    digest = hashlib.sha256(json.dumps({"fmus": loaded, "steps": steps, "coupling": coupling,
                                         "values": values}, sort_keys=True, default=float).encode())
     for name in sorted(schedules):
         schedule, ratio = schedules[name]
@@ -53,9 +78,17 @@ def fingerprint(kinds: dict[str, str], steps: dict[str, float], coupling: str, v
     return digest.hexdigest()
 
 
+def _checksum(document: dict) -> str:
+    """sha256 of a state document but its checksum."""
+    body = {key: value for key, value in document.items() if key != "checksum"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
 def write(path: Path, tick: int, base: float, print_: str, slaves: dict, signal: np.ndarray,
           published: np.ndarray) -> None:
-    """The state file of the FMUs `slaves` (instance name -> fmpy FMU2Slave) at `tick`."""
+    """The state file of the FMUs `slaves` (instance name -> fmpy FMU2Slave) at `tick`;
+    RunError naming the file if it cannot be written (the run stops there as failed,
+    its results up to `tick` kept)."""
     states = {}
     for name, slave in slaves.items():
         state = slave.getFMUState()
@@ -63,41 +96,87 @@ def write(path: Path, tick: int, base: float, print_: str, slaves: dict, signal:
         slave.freeFMUState(state)
     document = {"format": FORMAT, "tick": tick, "time_s": tick * base, "fingerprint": print_,
                 "signal": signal.tolist(), "published": published.tolist(), "fmus": states}
+    document["checksum"] = _checksum(document)
     path = Path(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary = _temporary(path)
     try:
         temporary.write_text(json.dumps(document))
         temporary.replace(path)
     except OSError as error:
         temporary.unlink(missing_ok=True)
-        raise UserError(f"--save-state: cannot write {path}: {error.strerror or error}") from None
+        raise RunError(f"--save-state: cannot write {path} at t = {tick * base:g} s: "
+                       f"{error.strerror or error}") from None
+
+
+MAX_BYTES = 1 << 30       # a state file larger than this is no state of this system's (about 0.1 MB)
 
 
 def read(path: Path) -> dict:
-    """A state file's document; UserError naming the file and what is wrong."""
+    """A state file's document, checked whole (`_check`); UserError naming the file and
+    what is wrong."""
+    path = Path(path)
     try:
-        document = json.loads(Path(path).read_text())
+        if path.stat().st_size > MAX_BYTES:
+            raise UserError(f"--resume: {path} is not a saved state (over {MAX_BYTES >> 20} MB)")
+        document = json.loads(path.read_bytes())
     except OSError as error:
         raise UserError(f"--resume: cannot read {path}: {error.strerror or error}") from None
-    except (ValueError, UnicodeDecodeError):
-        raise UserError(f"--resume: {path} is not a saved state (not JSON)") from None
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        raise UserError(f"--resume: {path} is not a saved state (not JSON: truncated or damaged?)") from None
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         raise UserError(f"--resume: {path} is not a saved state of this version ({FORMAT})")
+    _check(document, path)
     return document
 
 
-def restore(document: dict, path: Path, print_: str, slaves: dict, signal: np.ndarray,
-            published: np.ndarray) -> int:
-    """Set every FMU and the signal vectors from a state document; its tick."""
+FIELDS = {"tick": int, "time_s": (int, float), "fingerprint": str, "signal": list, "published": list,
+          "fmus": dict, "checksum": str}
+
+
+def _check(document: dict, path: Path) -> None:
+    """UserError naming the first field of a state document that is missing or of another
+    type, an FMU state that is no base64, or a checksum that does not match (a damaged
+    or edited file)."""
+    for key, kind in FIELDS.items():
+        if key not in document:
+            raise UserError(f"--resume: {path} is damaged: no '{key}'")
+        if not isinstance(document[key], kind) or isinstance(document[key], bool):
+            raise UserError(f"--resume: {path} is damaged: '{key}' is a {type(document[key]).__name__}")
+    if document["tick"] < 1:
+        raise UserError(f"--resume: {path} is damaged: 'tick' is {document['tick']}, not a tick after the start")
+    for key in ("signal", "published"):
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in document[key]):
+            raise UserError(f"--resume: {path} is damaged: '{key}' holds other things than numbers")
+    for name, text in document["fmus"].items():
+        try:
+            base64.b64decode(text, validate=True)
+        except (TypeError, ValueError):
+            raise UserError(f"--resume: {path} is damaged: the state of FMU {name} is not base64") from None
+    if document["checksum"] != _checksum(document):
+        raise UserError(f"--resume: {path} is damaged: its content does not match its checksum")
+
+
+def check_fits(document: dict, path: Path, print_: str, instances: list[str], signals: int) -> None:
+    """UserError unless the (checked) state document was saved from this run: its
+    fingerprint, its FMUs (`instances`) and its number of signals."""
     if document["fingerprint"] != print_:
-        raise UserError(f"--resume: {path} was saved from another system, scenario, step, coupling or parameter "
-                        "set than this run's")
-    if sorted(document["fmus"]) != sorted(slaves) or len(document["signal"]) != len(signal):
+        raise UserError(f"--resume: {path} was saved from other FMUs, or another scenario, step, coupling or "
+                        "parameter set than this run's")
+    if sorted(document["fmus"]) != instances or len(document["signal"]) != signals \
+            or len(document["published"]) != signals:
         raise UserError(f"--resume: {path} holds other FMUs than this run's")
+
+
+def restore(document: dict, path: Path, slaves: dict, signal: np.ndarray, published: np.ndarray) -> int:
+    """Set every FMU and the signal vectors from a state document that fits (check_fits);
+    its tick. UserError naming the file and the FMU that refuses its state."""
     for name, slave in slaves.items():
-        state = slave.deserializeFMUState(base64.b64decode(document["fmus"][name]))
-        slave.setFMUState(state)
+        try:
+            state = slave.deserializeFMUState(base64.b64decode(document["fmus"][name]))
+            slave.setFMUState(state)
+        except Exception as error:                  # fmpy raises FMICallException (an Exception)
+            raise UserError(f"--resume: {path}: FMU {name} refuses its saved state ({error})") from None
         slave.freeFMUState(state)
     signal[:] = document["signal"]
     published[:] = document["published"]
-    return int(document["tick"])
+    return document["tick"]

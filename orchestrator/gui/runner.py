@@ -76,14 +76,21 @@ def main(run_dir: str) -> int:
             text = json.dumps(animation(run_dir))
             atomic_write(run_dir / "animation.json", lambda tmp: tmp.write_text(text))
         return 0 if summary["status"] == "ok" else 1
-    except Interrupted as error:            # cancelled while its results were written: they are kept
+    except Interrupted as error:            # cancelled while its results were written (kept), or before its first step
+        if not (run_dir / "summary.json").exists():
+            _write_status(run_dir, "interrupted", str(error))
         return error.exit_code
-    except KeyboardInterrupt:               # cancelled before its first step (summary.json says so)
+    except KeyboardInterrupt:
         return 1
     except (UserError, RunError) as error:
-        text = json.dumps({"status": "failed", "error": str(error)})
-        atomic_write(run_dir / "summary.json", lambda tmp: tmp.write_text(text))
+        _write_status(run_dir, "failed", str(error))
         return 2
+
+
+def _write_status(run_dir: Path, status: str, error: str) -> None:
+    """summary.json of a run that ended without one: its status and why."""
+    text = json.dumps({"status": status, "error": error})
+    atomic_write(run_dir / "summary.json", lambda tmp: tmp.write_text(text))
 
 
 if __name__ == "__main__":

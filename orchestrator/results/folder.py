@@ -32,30 +32,38 @@ RUN_FILES = ("results.csv", "summary.json", "report.html")     # and the figures
 
 def prepare(out_dir: Path) -> Path:
     """Create `out_dir`, check it can be written and claim it for this process (`claim`);
-    UserError when it cannot be written, another process holds it, or it is a folder
-    with other things in it that no run used (`--out /`, `--out ~`: a run's files would
-    land among them)."""
+    UserError when it cannot be written (also a name too long for the system, a full
+    disk), another process holds it, or it is a folder with other things in it that no
+    run used (`--out /`, `--out ~`: a run's files would land among them)."""
     out_dir = Path(out_dir)
-    if out_dir.is_dir() and not (out_dir / LOCK_NAME).exists():
-        entries = sum(1 for _ in out_dir.iterdir())
-        if entries:
-            raise UserError(f"{out_dir}: holds {entries} entries and no earlier run: name a new or empty folder "
-                            "for the outputs")
     try:
+        if out_dir.is_dir() and not (out_dir / LOCK_NAME).exists():
+            entries = sum(1 for _ in out_dir.iterdir())
+            if entries:
+                raise UserError(f"{out_dir}: holds {entries} entries and no earlier run: name a new or empty folder "
+                                "for the outputs")
         out_dir.mkdir(parents=True, exist_ok=True)
         probe = out_dir / f".write_test.{os.getpid()}"
         probe.write_text("")
         probe.unlink()
+        claim(out_dir)
     except OSError as error:
-        raise UserError(f"{out_dir}: output folder cannot be written ({error.strerror})") from None
-    claim(out_dir)
+        raise UserError(f"{_shown(out_dir)}: output folder cannot be written ({error.strerror or error})") from None
     return out_dir
+
+
+def _shown(path: Path) -> str:
+    """`path` for a message: one longer than a screen shortened in its middle."""
+    text = str(path)
+    return text if len(text) <= 200 else f"{text[:90]}...{text[-90:]} ({len(text)} characters)"
 
 
 def claim(out_dir: Path) -> None:
     """Hold an exclusive lock on `out_dir`'s .lock file until this process ends (the system
-    releases it then, also after a kill); UserError naming the process that holds it.
-    Where the system has no flock (Windows), folders are not claimed."""
+    releases it then, also after a kill); UserError naming the process that holds it,
+    OSError if the lock cannot be written (a full disk). Once held, the temporaries of
+    processes that no longer run are removed (`remove_dead_temporaries`). Where the
+    system has no flock (Windows), folders are not claimed."""
     try:
         import fcntl
     except ImportError:
@@ -66,29 +74,58 @@ def claim(out_dir: Path) -> None:
     fd = os.open(key / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode())
     except BlockingIOError:
         holder = os.read(fd, 32).decode(errors="replace").strip() or "another process"
         os.close(fd)
         raise UserError(f"{out_dir}: another run (process {holder}) is writing into this folder; wait for it "
                         "to end or choose another --out") from None
-    os.ftruncate(fd, 0)
-    os.write(fd, str(os.getpid()).encode())
+    except OSError:
+        os.close(fd)
+        raise
     _CLAIMED[key] = fd
+    remove_dead_temporaries(key)
 
 
-def clear_run_outputs(out_dir: Path) -> None:
-    """Remove what an earlier run wrote into `out_dir` (its results, summary, report and
-    figures, the rows of a killed run), so that a run that fails leaves no older results
-    beside its own summary. A folder without a summary.json held no finished run, and
-    nothing else in it is touched."""
+TEMPORARY = re.compile(r"^\.(?:(?:rows|write_test)\.(\d+)|.+\.(\d+)\.tmp(?:\.[^.]*)?)$")
+"""A temporary of process PID: its spool `.rows.PID`, prepare's `.write_test.PID`, an
+atomic_write's `.NAME.PID.tmp.EXT`."""
+
+
+def remove_dead_temporaries(out_dir: Path) -> None:
+    """Remove the temporaries in `out_dir` (a spool of result rows, an atomic_write's
+    temporary) of processes that no longer run: a run killed by SIGKILL left them."""
+    for entry in Path(out_dir).iterdir():
+        match = TEMPORARY.match(entry.name)
+        if match and not _running(int(match.group(1) or match.group(2))):
+            if entry.is_dir():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+
+
+def _running(pid: int) -> bool:
+    """Whether process `pid` exists (this one included)."""
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, OverflowError):      # no such process; a number beyond any pid
+        return False
+    except PermissionError:                          # another user's process
+        pass
+    return True
+
+
+def remove_stale_outputs(out_dir: Path, written: tuple[str, ...] = ()) -> None:
+    """Remove what an earlier run wrote into `out_dir` (results, summary, report, figures)
+    but the files `written`, which this run has replaced: called once the run has its
+    results.csv in place (or has failed to write it), so that a rerun that fails shows no
+    older results beside its own summary, and one refused before its first step leaves
+    them all."""
     from .report import FIGURES
-    out_dir = Path(out_dir)
-    for spool in out_dir.glob(".rows.*"):          # a killed run's rows (runs.execute); this process holds the folder
-        shutil.rmtree(spool, ignore_errors=True)
-    if not (out_dir / "summary.json").exists():
-        return
     for name in (*RUN_FILES, *(f"{figure}.png" for figure in FIGURES)):
-        (out_dir / name).unlink(missing_ok=True)
+        if name not in written:
+            (Path(out_dir) / name).unlink(missing_ok=True)
 
 
 def atomic_write(path: Path, write) -> None:
