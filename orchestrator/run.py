@@ -15,7 +15,7 @@ from typing import Callable
 
 from .errors import Interrupted, RunError
 from .figures.fishdraw import fish_geometry
-from .cosim.master import simulate
+from .cosim.master import RowsLost, simulate
 from .cosim.plan import RunOptions
 from .results.metrics import compute
 from .results.folder import remove_stale_outputs, versions, write_results, write_summary
@@ -68,6 +68,10 @@ def _simulate(scenario: Scenario, options: RunOptions, out_dir: Path, fmu_dir: P
                 return simulate_monolithic(fish_system(), scenario, options, stop)
         spool = Path(out_dir) / f".rows.{os.getpid()}"     # the rows on disk while the run runs
         return simulate(fish_system(), scenario, fmu_dir, replace(options, spool=spool), progress, stop)
+    except RowsLost as error:                   # it ran: the earlier results would stand beside nothing
+        remove_stale_outputs(out_dir)
+        _try_summary(out_dir, {"status": "failed", "error": str(error), **base})
+        raise
     except KeyboardInterrupt:
         raise Interrupted(f"{stop.reason()} before the first step: {out_dir} is left as it was",
                           stop.requested or signal.SIGINT) from None

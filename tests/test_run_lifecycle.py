@@ -144,7 +144,7 @@ def test_a_state_saved_with_another_fmu_swapped_in_is_refused(fmu_dir, own_contr
     assert code == 0, err
     code, err = run("run", str(_scenario(tmp_path, None)), "--out", str(tmp_path / "plain"), "--resume", str(state),
                     *common)
-    assert code == 2 and one_line(err) and "was saved from other FMUs" in err, err
+    assert code == 2 and one_line(err) and "was saved from another system (other FMUs)" in err, err
     assert not (tmp_path / "plain" / "results.csv").exists()
 
 

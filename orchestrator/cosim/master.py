@@ -335,6 +335,10 @@ class CoSimulation:
         _shutdown(self.instance_list)
 
 
+class RowsLost(RunError):
+    """A run that stepped but kept none of its rows (a full disk for its spool)."""
+
+
 def simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOptions | None = None,
              progress: Callable[[int, int], None] | None = None, stop: StopRequests | None = None) -> RunResult:
     """Run `scenario` on `system`'s FMUs from `fmu_dir`; see the module docstring. A stop
@@ -407,7 +411,7 @@ def _simulate(system: System, scenario: Scenario, fmu_dir: Path, options: RunOpt
         results.discard()
         if status == "interrupted":
             raise KeyboardInterrupt
-        raise RunError(error)
+        raise (RowsLost if sim.do_steps else RunError)(error)
     return RunResult(columns=results.columns(), rows=results, units=sim.units,
                      status=status, error=error, steps=grid.steps, base_step=base,
                      coupling=sim.coupling, stop_time=grid.stop_time, load_time_s=sim_start - load_start,

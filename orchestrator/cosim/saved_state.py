@@ -160,8 +160,8 @@ def check_fits(document: dict, path: Path, print_: str, instances: list[str], si
     """UserError unless the (checked) state document was saved from this run: its
     fingerprint, its FMUs (`instances`) and its number of signals."""
     if document["fingerprint"] != print_:
-        raise UserError(f"--resume: {path} was saved from other FMUs, or another scenario, step, coupling or "
-                        "parameter set than this run's")
+        raise UserError(f"--resume: {path} was saved from another system (other FMUs), scenario, step, coupling "
+                        "or parameter set than this run's")
     if sorted(document["fmus"]) != instances or len(document["signal"]) != signals \
             or len(document["published"]) != signals:
         raise UserError(f"--resume: {path} holds other FMUs than this run's")
