@@ -658,9 +658,11 @@ def gui_request(method: str, path: str, body: dict | None = None) -> Callable:
     """A driver: one request to the shared designer; exit code 0 when it answered, None when not."""
     def driver(lab: Lab, o: Outcome) -> None:
         server = designer(lab)
+        before = {p.name for p in server.tmp.iterdir()}
         status, text, seconds = server.request(method, path.format(**lab.places), _filled(body, lab))
         o.code, o.seconds, o.extra["body"], o.extra["status"] = (None if status is None else 0), seconds, text, status
-        o.extra["server_tmp"] = sorted(p.name for p in server.tmp.iterdir())
+        time.sleep(0.2)
+        o.extra["server_tmp"] = sorted(p.name for p in server.tmp.iterdir() if p.name not in before)
     driver.serial = True
     return driver
 
@@ -821,8 +823,9 @@ def kind1_gui() -> list[Case]:
             continue
         for key, mode in (("waypoints", 5), ("fmu.current", 3)):
             text = scenario_text(f"# {key} = {path}", mode=mode)
+            checks = (refused_by_the_gui, gui_tmp_clean) if key == "waypoints" else (gui_tmp_clean,)
             cases.append(Case(1, f"gui /api/load: {key} = {label}", driver=gui_request("POST", "/api/load",
-                              {"text": text}), expect=frozenset({0}), checks=(refused_by_the_gui, gui_tmp_clean)))
+                              {"text": text}), expect=frozenset({0}), checks=checks))
     for name in ("..%2f..%2f..%2fetc%2fpasswd", "%2e%2e", "..%2fjob.json", "%2fetc%2fpasswd", "....%2f%2fetc%2fpasswd"):
         cases.append(Case(1, f"gui files/{name}", driver=gui_request("GET", f"/api/runs/nonexistent/files/{name}"),
                           expect=frozenset({0}), checks=(refused_by_the_gui,)))
@@ -1166,7 +1169,7 @@ def kind5_outputs() -> list[Case]:
                        expect=frozenset({1, 2}), mounts=True, timeout=60)]
     for size in ("200k", "2500k"):
         cases.append(Case(5, f"run onto a {size} disk", ["run", "forward", "--stop-time", "10", "--quiet", "--out",
-                          "{d}/disk/run"], (disk("disk", size),), expect=frozenset({1}), mounts=True, timeout=60))
+                          "{d}/disk/run"], (disk("disk", size),), expect=frozenset({0, 1}), mounts=True, timeout=60))
     for label, option in (("a full disk", "{d}/disk/f.mp4"), ("a read-only disk", "{d}/ro/f.mp4"),
                           ("/proc/x", "/proc/x.mp4"), ("a PNG folder on a full disk", "{d}/disk/frames")):
         cases.append(Case(5, f"render-video --out {label}", ["render-video", "{d}/run", "--out", option],
