@@ -1107,6 +1107,9 @@ DAMAGES = {   # name -> (file, content): a run folder spoiled
 }
 
 
+DRAWABLE = ("results.csv with one row", "summary.json that is {}", "summary.json without metrics")  # other tools' runs
+
+
 def _damaged(file: str, content) -> tuple[Callable, ...]:
     if content is None:
         content = lambda old: old.split(b"\n")[0] + b"\n"            # noqa: E731 (the header only)
@@ -1117,7 +1120,8 @@ def kind5_damaged() -> list[Case]:
     """plot, animate and render-video on spoiled run folders: one line, exit 2."""
     commands = {"plot": ["plot", "{d}/run"], "animate": ["animate", "{d}/run", "--fps", "5"],
                 "render-video": ["render-video", "{d}/run", "--duration", "0.5"]}
-    cases = [Case(5, f"{name} on {label}", argv, _damaged(file, content), expect=frozenset({2}), timeout=60)
+    cases = [Case(5, f"{name} on {label}", argv, _damaged(file, content), timeout=60,
+                  expect=frozenset({0, 2}) if label in DRAWABLE else frozenset({2}))
              for label, (file, content) in DAMAGES.items() for name, argv in commands.items()
              if name != "render-video" or file == "summary.json"]
     for name, argv in commands.items():
