@@ -36,7 +36,9 @@ from .waiting import announced
 from .errors import UserError
 from .cosim.plan import RunOptions
 from .results.folder import prepare
-from .scenario.files import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, parse_number
+from .scenario.files import COUPLINGS, ScenarioError, find_scenario, load_scenario, parse_assignment, seconds
+from .scenario.inputs import default_roots
+from .scenario.units import split_name_unit
 from .cosim.system import fish_system
 from .video import MAX_PIXELS
 
@@ -50,10 +52,18 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _step_option(text: str) -> tuple[str, float]:
+    """--step 'INSTANCE [unit]=DT' as (instance, seconds); the unit a time unit or none ([s])."""
     if "=" not in text:
         raise UserError(f"--step '{text}' is not INSTANCE=SECONDS (e.g. --step propulsion=0.005)")
     name, value = text.split("=", 1)
-    return name.strip(), parse_number(value.strip(), "--step", name.strip())
+    name, unit = split_name_unit(name)
+    return name, seconds(value.strip(), unit, "--step", name)
+
+
+def _scenario(args: argparse.Namespace):
+    """The scenario the command names, its files allowed in its folders and --allow-dir's."""
+    path = find_scenario(args.scenario, SCENARIO_DIR)
+    return load_scenario(path, default_roots(path, tuple(Path(d) for d in args.allow_dir)))
 
 
 def _progress_bar(quiet: bool):
@@ -91,8 +101,7 @@ def _fmu_dir(args: argparse.Namespace) -> Path:
 
 def command_run(args: argparse.Namespace) -> int:
     from .run import execute
-    path = find_scenario(args.scenario, SCENARIO_DIR)
-    scenario = load_scenario(path)
+    scenario = _scenario(args)
     options = RunOptions(stop_time=args.stop_time, coupling=args.coupling,
                          steps=dict(_step_option(s) for s in args.step),
                          parameters=dict(parse_assignment(s, "--set") for s in args.set),
@@ -295,8 +304,7 @@ def command_sweep(args: argparse.Namespace) -> int:
     from .studies.sweep import axes_of
     from .studies.sweep_dask import run_sweep
     start = time.perf_counter()
-    path = find_scenario(args.scenario, SCENARIO_DIR)
-    scenario = load_scenario(path)
+    scenario = _scenario(args)
     if args.samples is not None:
         scenario.samples = args.samples
     if args.seed is not None:
@@ -418,6 +426,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--step", action="append", default=[], metavar="INST=DT",
                      help="communication step of one FMU [s], e.g. propulsion=0.005")
     run.add_argument("--coupling", choices=COUPLINGS, help="coupling order (default: the scenario's)")
+    run.add_argument("--allow-dir", action="append", default=[], metavar="DIR",
+                     help="a folder the scenario's waypoint and FMU files may lie in, besides its own, the "
+                          "current folder and the project's")
     run.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
     run.add_argument("--monolithic", action="store_true",
                      help="solve the scenario as one ODE with scipy (the reference solution), no FMUs")
@@ -503,6 +514,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--set", action="append", default=[], metavar="INST.VAR=VALUE", help="as for run")
     sweep.add_argument("--step", action="append", default=[], metavar="INST=DT", help="as for run")
     sweep.add_argument("--coupling", choices=COUPLINGS, help="as for run")
+    sweep.add_argument("--allow-dir", action="append", default=[], metavar="DIR", help="as for run")
     sweep.add_argument("--fmu-dir", help="folder with the FMUs (default: build/, built when missing)")
     sweep.add_argument("--quiet", action="store_true", help="print only the last line")
     sweep.set_defaults(func=command_sweep)

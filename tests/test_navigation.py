@@ -97,11 +97,11 @@ def test_waypoints_pass_as_text_and_back():
 
 
 @pytest.mark.parametrize("content, message", [
-    ("north [m],east [m]\n0,0\n1,abc\n", "w.csv:3: east: 'abc' is not a number"),
+    ("north [m],east [m]\n0,0\n1,abc\n", "w.csv:3: east: not a finite number"),
     ("north [m]\n0\n", "w.csv:1: no east column"),
-    ("north [m],east [m],speed [m/s]\n0,0,-1\n", "w.csv:2: speed: must be a finite number > 0"),
-    ("north [m],east [m],heading [deg]\n0,0,1\n", "w.csv:1: column 'heading' is not one of"),
-    ("north [m],east [s]\n0,0\n", "w.csv:2: east: unit [s] does not fit"),
+    ("north [m],east [m],speed [m/s]\n0,0,-1\n", "w.csv:2: speed: not a finite number > 0"),
+    ("north [m],east [m],heading [deg]\n0,0,1\n", "w.csv:1: column 3 is not one of"),
+    ("north [m],east [s]\n0,0\n", "w.csv:1: column 2 (east): its unit does not convert to [m]"),
     ("north [m],east [m]\n", "no waypoints below the header")])
 def test_a_bad_waypoint_file_is_named_with_its_line(tmp_path, content, message):
     (tmp_path / "w.csv").write_text(content)

@@ -45,6 +45,7 @@ def test_the_example_builds_a_valid_fmu_that_runs_alone_in_fmpy(own_fmu):
 def test_the_own_controller_steers_the_fish_in_the_system(own_fmu, fmu_dir, tmp_path):
     out = tmp_path / "run"
     assert main(["run", str(scenario(tmp_path, own_fmu)), "--fmu-dir", str(fmu_dir), "--out", str(out),
+                 "--allow-dir", str(own_fmu.parent),
                  "--quiet", "--no-plots"]) == 0
     frame, _ = read_results(out)
     end = frame[frame["time"] >= 30.0]
@@ -54,6 +55,7 @@ def test_the_own_controller_steers_the_fish_in_the_system(own_fmu, fmu_dir, tmp_
 
 def test_an_fmu_that_does_not_fit_is_refused_in_one_line(fmu_dir, tmp_path, capsys):
     code = main(["run", str(scenario(tmp_path, fmu_dir / "FishCurrent.fmu")), "--fmu-dir", str(fmu_dir),
+                 "--allow-dir", str(fmu_dir),
                  "--out", str(tmp_path / "run"), "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1

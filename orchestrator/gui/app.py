@@ -10,7 +10,10 @@ the runs' files.
     GET  /vendor/plotly.js      plotly.js from the plotly package (no network needed)
 
 Requests pass the Host, Origin and size checks of gui/access.py first; runs beyond the
-limits of gui/jobs.py are refused with 429.
+limits of gui/jobs.py are refused with 429. The server reads files only inside its
+workspace: the scenarios folder and its runs folder. A scenario text sent to /api/load
+may name waypoint or FMU files only there (orchestrator.scenario.inputs), and a run's
+file is a regular file directly inside that run's folder.
 """
 from __future__ import annotations
 
@@ -47,13 +50,14 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path, host: str = "1
     app = FastAPI(title="RoboFish fish designer")
     jobs = Jobs(runs_dir, max_running=max_running)
     names = model.scenarios(scenario_dir)
+    workspace = (Path(scenario_dir), Path(runs_dir))
 
     def scenario_path(name: str) -> Path:
         if name not in names:
             raise HTTPException(422, f"unknown scenario '{name}'; scenarios: {', '.join(names)}")
         return Path(scenario_dir) / f"{name}.csv"
 
-    _design_routes(app, names, scenario_path)
+    _design_routes(app, names, scenario_path, workspace)
     _run_routes(app, jobs, fmu_dir, scenario_path)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     app.router.on_shutdown.append(jobs.shutdown)
@@ -61,8 +65,9 @@ def create_app(scenario_dir: Path, fmu_dir: Path, runs_dir: Path, host: str = "1
     return AccessGuard(app, allowed_hosts(host, port, list(allow_hosts)))
 
 
-def _design_routes(app: FastAPI, names: list[str], scenario_path) -> None:
-    """The page, plotly.js, and the design's spec, checks, outline, saving and loading."""
+def _design_routes(app: FastAPI, names: list[str], scenario_path, workspace: tuple[Path, ...]) -> None:
+    """The page, plotly.js, and the design's spec, checks, outline, saving and loading
+    (a loaded text's named files inside `workspace` only)."""
     @app.get("/", response_class=HTMLResponse)
     def page() -> str:
         return (STATIC / "index.html").read_text()
@@ -99,7 +104,7 @@ def _design_routes(app: FastAPI, names: list[str], scenario_path) -> None:
             path = Path(tmp) / "design.csv"
             path.write_text(body.text)
             try:
-                values = model.design_from_scenario(path)
+                values = model.design_from_scenario(path, workspace)
             except UserError as error:
                 raise HTTPException(422, str(error).replace(str(path), "the file")) from None
         return {"values": values}
@@ -145,8 +150,8 @@ def _run_routes(app: FastAPI, jobs: Jobs, fmu_dir: Path, scenario_path) -> None:
 
     @app.get("/api/runs/{run_id}/files/{name}")
     def files(run_id: str, name: str) -> FileResponse:
-        folder = job(run_id).folder
-        path = folder / name
+        folder = job(run_id).folder.resolve()
+        path = (folder / name).resolve()                 # a symlink or '..' leading out is not the run's
         if path.parent != folder or not path.is_file():
             raise HTTPException(404, f"no file {name} in run {run_id}")
         return FileResponse(path, filename=name if path.suffix == ".csv" else None)

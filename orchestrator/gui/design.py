@@ -219,9 +219,10 @@ def scenario_text(design: dict, base: Path) -> str:
     return "\n".join(kept) + "\n"
 
 
-def design_from_scenario(path: Path) -> dict:
-    """The controls' values a scenario file sets (others keep their defaults)."""
-    scenario = load_scenario(path)
+def design_from_scenario(path: Path, roots: tuple[Path, ...] | None = None) -> dict:
+    """The controls' values a scenario file sets (others keep their defaults); the files it
+    names must lie in `roots` (load_scenario)."""
+    scenario = load_scenario(path, roots)
     design = {c.id: c.default for c in CONTROLS}
     design["stop_time"] = scenario.stop_time
     for c in CONTROLS:

@@ -126,7 +126,8 @@ class Jobs:
                                                stdout=out, stderr=subprocess.STDOUT)
 
     def _watch(self, poll_s: float) -> None:
-        """Reap ended processes (poll) and start queued runs, until shutdown."""
+        """Reap ended processes and start queued runs, every `poll_s` until shutdown."""
         while not self.stopped.wait(poll_s):
             with self.lock:
+                self._running()          # polls every process: an ended one is reaped, queue or not
                 self._launch_queued()

@@ -235,9 +235,10 @@ def _split_header(column: str) -> tuple[str, str]:
 
 
 def write_summary(out_dir: Path, summary: dict) -> Path:
-    """summary.json (NaN written as null)."""
+    """summary.json, non-finite numbers (NaN, +-inf) written as null: strict JSON. Only the
+    numbers are touched (json's parse_constant sees NaN/Infinity tokens, never text in a string)."""
     path = Path(out_dir) / "summary.json"
-    clean = json.loads(json.dumps(summary, default=float).replace("NaN", "null"))
+    clean = json.loads(json.dumps(summary, default=float), parse_constant=lambda _token: None)
     atomic_write(path, lambda tmp: tmp.write_text(json.dumps(clean, indent=2, sort_keys=False) + "\n"))
     return path
 

@@ -21,7 +21,13 @@ breakpoints, held until the next row (zero-order hold) unless the column is list
 in `linear`. Names and units are checked against the FMUs when the run starts.
 `waypoints` names the waypoint file of the path mode (orchestrator.scenario.waypoints),
 relative to the scenario; `fmu.INSTANCE = path/My.fmu` runs that FMU in the place of
-the system's instance (when its variables fit the connections).
+the system's instance (when its variables fit the connections). The files a scenario
+names must lie in the allowed folders of orchestrator.scenario.inputs.
+
+A unit on a setting line is converted: the times (stop_time, output_interval,
+step.INSTANCE) take any time unit ([s], [ms], [min], [h]), parameters and columns the
+units of orchestrator.scenario.units; a setting without a quantity (description,
+coupling, metrics, linear, samples, seed, waypoints, fmu.INSTANCE) refuses a unit.
 """
 from __future__ import annotations
 
@@ -38,7 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError, suggest
-from .units import split_name_unit
+from .inputs import MAX_FMU_BYTES, MAX_SCENARIO_BYTES, check_input, default_roots, inside, read_input
+from .units import convert, split_name_unit
 
 SETTING = re.compile(r"^#\s*([A-Za-z_*][\w.*]*)\s*(\[[^\]]*\])?\s*=\s*(.*?)\s*$")
 KEYS = ("description", "stop_time", "output_interval", "coupling", "linear", "metrics", "samples", "seed",
@@ -96,6 +103,8 @@ class Scenario:
     seed: int = 0
     # FMUs in place of the system's own: instance -> (path, "file:line") from "fmu.INSTANCE = path"
     fmus: dict[str, tuple[Path, str]] = field(default_factory=dict)
+    # the folders the files it names (waypoints, fmu.INSTANCE) may lie in (inputs.inside)
+    roots: tuple[Path, ...] = ()
 
 
 def parse_number(text: str, where: str, what: str) -> float:
@@ -131,11 +140,41 @@ def positive(value: float, where: str, what: str) -> float:
     return value
 
 
+def seconds(text: str, unit: str | None, where: str, what: str) -> float:
+    """A time setting in seconds, > 0: `text` in `unit` (None: [s]; [ms], [min], [h] converted)."""
+    value = parse_number(text, where, what)
+    try:
+        value = convert(what, value, unit, "s")
+    except UserError as error:
+        raise ScenarioError(f"{where}: {error}") from None
+    return positive(value, where, what)
+
+
+def _no_unit(key: str, unit: str | None, where: str) -> None:
+    """ScenarioError for a unit on a setting that has no quantity (it would be ignored)."""
+    if unit is not None:
+        raise ScenarioError(f"{where}: {key} takes no unit, got [{unit}]")
+
+
 def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, where: str) -> None:
     for kind in ("grid", "random"):
         if key.startswith(kind + "."):
             getattr(scenario, kind).append((key[len(kind) + 1:], unit, text, where))
             return
+    if key.startswith("step."):
+        scenario.steps[key[5:]] = Value(seconds(text, unit, where, key), None, where)
+        return
+    if "." in key and not key.startswith("fmu."):
+        scenario.parameters[key] = parse_assignment(f"{key} [{unit}]={text}" if unit else f"{key}={text}",
+                                                    where)[1]
+        return
+    if key not in KEYS and not key.startswith("fmu."):
+        raise ScenarioError(f"{where}: unknown setting '{key}'{suggest(key, KEYS)}; settings are "
+                            f"{', '.join(KEYS)}, step.INSTANCE, fmu.INSTANCE, instance.variable, grid.NAME and random.NAME")
+    if key in ("stop_time", "output_interval"):
+        setattr(scenario, key, seconds(text, unit, where, key))
+        return
+    _no_unit(key, unit, where)
     if key in ("samples", "seed"):
         number = parse_number(text, where, key)
         if number != int(number) or number < (1 if key == "samples" else 0):
@@ -143,32 +182,18 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
         setattr(scenario, key, int(number))
         return
     if key.startswith("fmu."):
-        scenario.fmus[key[4:]] = ((scenario.path.parent / text).resolve(), where)
+        scenario.fmus[key[4:]] = (_named_file(scenario, text, where, "FMU", _checked_fmu), where)
         return
-    if "." in key:
-        if key.startswith("step."):
-            scenario.steps[key[5:]] = Value(positive(parse_number(text, where, key), where, key), unit, where)
-        else:
-            scenario.parameters[key] = parse_assignment(f"{key} [{unit or ''}]={text}" if unit else f"{key}={text}",
-                                                        where)[1]
-        return
-    if key not in KEYS:
-        raise ScenarioError(f"{where}: unknown setting '{key}'{suggest(key, KEYS)}; settings are "
-                            f"{', '.join(KEYS)}, step.INSTANCE, fmu.INSTANCE, instance.variable, grid.NAME and random.NAME")
     if key == "description":
         scenario.description = text
-    elif key in ("stop_time", "output_interval"):
-        setattr(scenario, key, positive(parse_number(text, where, key), where, key))
     elif key == "coupling":
         if text not in COUPLINGS:
             raise ScenarioError(f"{where}: coupling must be one of {', '.join(COUPLINGS)}, got '{text}'")
         scenario.coupling = text
     elif key == "waypoints":                     # the path of controller mode 5 (orchestrator.scenario.waypoints)
         from .waypoints import waypoints_parameter
-        try:
-            scenario.parameters["*.waypoints"] = Value(waypoints_parameter(scenario.path.parent / text), None, where)
-        except UserError as error:
-            raise ScenarioError(f"{where}: waypoints: {error}") from None
+        scenario.parameters["*.waypoints"] = Value(_named_file(scenario, text, where, "waypoint file",
+                                                               waypoints_parameter), None, where)
     elif key == "metrics":
         names = tuple(text.replace(",", " ").split())
         for m in names:
@@ -176,6 +201,22 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
                 raise ScenarioError(f"{where}: unknown metrics '{m}'{suggest(m, METRICS)}; "
                                     f"choose from {', '.join(METRICS)}")
         scenario.metrics = names
+
+
+def _checked_fmu(path: Path) -> Path:
+    """`path` once it is a regular file of at most MAX_FMU_BYTES (fmpy reads it when the run starts)."""
+    check_input(path, "FMU", MAX_FMU_BYTES)
+    return path
+
+
+def _named_file(scenario: Scenario, name: str, where: str, what: str, use):
+    """use(path) of the file `name` a scenario line names, resolved inside the scenario's
+    roots; its errors as one ScenarioError starting with `where`."""
+    try:
+        return use(inside(scenario.path.parent, name, scenario.roots, where, what))
+    except UserError as error:
+        message = str(error)
+        raise ScenarioError(message if message.startswith(where) else f"{where}: {what}: {message}") from None
 
 
 def _read_table(rows: list[tuple[int, list[str]]], path: Path, linear: set[str]) -> list[Series]:
@@ -225,17 +266,14 @@ def _read_table(rows: list[tuple[int, list[str]]], path: Path, linear: set[str])
             for c, (name, unit) in enumerate(names) if c > 0]
 
 
-def load_scenario(path: Path) -> Scenario:
-    """Parse the scenario file at `path` (ScenarioError on any problem)."""
+def load_scenario(path: Path, roots: tuple[Path, ...] | None = None) -> Scenario:
+    """Parse the scenario file at `path` (ScenarioError on any problem); the files it
+    names must lie in `roots` (default: inputs.default_roots)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{path}: is a folder, not a scenario file") from None
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
+        raw = read_input(path, "scenario file", MAX_SCENARIO_BYTES)
+    except UserError as error:
+        raise ScenarioError(str(error)) from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -243,7 +281,8 @@ def load_scenario(path: Path) -> Scenario:
     if not text.strip():
         raise ScenarioError(f"{path}: the scenario file is empty (it needs at least one '# key = value' setting "
                             "or a table with a time column)")
-    scenario = Scenario(path=path, name=path.stem, sha256=hashlib.sha256(raw).hexdigest())
+    scenario = Scenario(path=path, name=path.stem, sha256=hashlib.sha256(raw).hexdigest(),
+                        roots=default_roots(path) if roots is None else tuple(roots))
     linear: set[str] = set()
     rows: list[tuple[int, list[str]]] = []
     for number, line in enumerate(text.splitlines(), start=1):
@@ -253,12 +292,13 @@ def load_scenario(path: Path) -> Scenario:
         if stripped.startswith("#"):
             match = SETTING.match(stripped)
             if match:
-                key, unit, value = match.group(1), match.group(2), match.group(3)
-                where = f"{path}:{number}"
+                key, value, where = match.group(1), match.group(3), f"{path}:{number}"
+                unit = match.group(2)[1:-1].strip() or None if match.group(2) else None    # '[ ]': none
                 if key == "linear":
+                    _no_unit(key, unit, where)
                     linear.update(value.replace(",", " ").split())
                 else:
-                    _apply_setting(scenario, key, unit[1:-1].strip() if unit else None, value, where)
+                    _apply_setting(scenario, key, unit, value, where)
             continue
         try:
             cells = next(csv.reader(io.StringIO(line), skipinitialspace=True))

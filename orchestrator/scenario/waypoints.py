@@ -9,7 +9,10 @@
 out, a cell empty); units may be any that convert (`[cm]`, `[kn]`). The waypoints
 reach the controller FMU as its String parameter `waypoints`
 (robofish.controller.format_waypoints); the tail has no depth actuator, so a depth
-is recorded but not followed.
+is recorded but not followed. The file is read by orchestrator.scenario.inputs (a
+regular file of at most MAX_WAYPOINT_BYTES); an error names its line and column by
+number, never the text found there (a file named by mistake, or by an attacker through
+the GUI, is not echoed).
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ import numpy as np
 from robofish.controller import WAYPOINT_FIELDS, format_waypoints
 
 from ..errors import UserError
+from .inputs import MAX_WAYPOINT_BYTES, read_input
 from .units import convert, split_name_unit
 
 UNITS = {"north": "m", "east": "m", "depth": "m", "speed": "m/s"}
@@ -34,24 +38,27 @@ def read_waypoints(path: Path) -> np.ndarray:
     naming the file and line of the first problem."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such waypoint file") from None
-    except (IsADirectoryError, UnicodeDecodeError, OSError) as error:
-        raise UserError(f"{path}: cannot read the waypoint file ({getattr(error, 'strerror', None) or error})") from None
+        text = read_input(path, "waypoint file", MAX_WAYPOINT_BYTES).decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not a text file (a waypoint file is a UTF-8 CSV)") from None
     lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1) if line.strip() and not line.startswith("#")]
     if not lines:
         raise UserError(f"{path}: no waypoints (a header 'north [m],east [m]' and one row a waypoint)")
     (header_line, header), rows = lines[0], lines[1:]
     columns = []
-    for cell in next(csv.reader(io.StringIO(header), skipinitialspace=True)):
+    for number, cell in enumerate(_cells(path, header_line, header), start=1):
         try:
             name, unit = split_name_unit(cell)
-        except UserError as error:
-            raise UserError(f"{path}:{header_line}: {error}") from None
+        except UserError:
+            name, unit = None, None
         if name not in UNITS or name in (c for c, _ in columns):
-            raise UserError(f"{path}:{header_line}: column '{name}' is not one of {', '.join(UNITS)} "
-                            "(each at most once)")
+            raise UserError(f"{path}:{header_line}: column {number} is not one of {', '.join(UNITS)} "
+                            "with an optional [unit] (each at most once)")
+        try:
+            convert(name, 1.0, unit, UNITS[name])
+        except UserError:
+            raise UserError(f"{path}:{header_line}: column {number} ({name}): its unit does not convert to "
+                            f"[{UNITS[name]}]") from None
         columns.append((name, unit))
     missing = [n for n in ("north", "east") if n not in (c for c, _ in columns)]
     if missing:
@@ -62,7 +69,7 @@ def read_waypoints(path: Path) -> np.ndarray:
         raise UserError(f"{path}: {len(rows)} waypoints, more than the {MAX_WAYPOINTS} a path may have")
     table = np.full((len(rows), len(WAYPOINT_FIELDS)), math.nan)
     for i, (number, line) in enumerate(rows):
-        cells = next(csv.reader(io.StringIO(line), skipinitialspace=True))
+        cells = _cells(path, number, line)
         if len(cells) > len(columns):
             raise UserError(f"{path}:{number}: {len(cells)} cells, the header names {len(columns)}")
         for (name, unit), cell in zip(columns, cells + [""] * (len(columns) - len(cells))):
@@ -72,14 +79,21 @@ def read_waypoints(path: Path) -> np.ndarray:
                 continue
             where = f"{path}:{number}: {name}"
             try:
-                value = float(cell)
+                value = convert(where, float(cell), unit, UNITS[name])
             except ValueError:
-                raise UserError(f"{where}: '{cell.strip()}' is not a number") from None
-            value = convert(where, value, unit, UNITS[name])
+                value = math.nan
             if not math.isfinite(value) or (name == "speed" and value <= 0.0):
-                raise UserError(f"{where}: must be a finite number{' > 0' if name == 'speed' else ''}, got {cell.strip()}")
+                raise UserError(f"{where}: not a finite number{' > 0' if name == 'speed' else ''}")
             table[i, WAYPOINT_FIELDS.index(name)] = value
     return table
+
+
+def _cells(path: Path, number: int, line: str) -> list[str]:
+    """The CSV cells of line `number`; UserError naming the line (not its text) if it is no CSV."""
+    try:
+        return next(csv.reader(io.StringIO(line), skipinitialspace=True))
+    except csv.Error:
+        raise UserError(f"{path}:{number}: not a CSV line") from None
 
 
 def waypoints_parameter(path: Path) -> str:
