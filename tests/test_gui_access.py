@@ -154,3 +154,68 @@ def test_a_stop_time_off_the_step_grid_is_refused_by_validation(designer):
     assert status == 200 and "stop time (0.013 s) must be a positive integer multiple" in reply["errors"]["stop_time"]
     status, reply = request(url, "POST", "/api/runs", json.dumps({"values": {"stop_time": 0.013}}))
     assert status == 422 and list(runs.iterdir()) == []
+
+
+SECRET = "root:S3CRET-hash-0123:20228:0:99999:7:::"       # an /etc/shadow-like first line
+
+
+@pytest.fixture
+def outside(tmp_path):
+    """A secret file outside the designer's workspace (its runs folder and scenarios/)."""
+    (tmp_path / "private").mkdir()
+    (tmp_path / "private" / "shadow.csv").write_text(SECRET + "\nnorth [m],east [m]\n0,0\n")
+    return tmp_path / "private" / "shadow.csv"
+
+
+@pytest.mark.parametrize("named", ["absolute", "dot-dot", "proc", "dev-zero", "fifo", "symlink", "fmu"])
+def test_a_loaded_scenario_reads_no_file_outside_the_workspace(designer, outside, named):
+    """main: '# waypoints = /etc/shadow' answered with the file's first line, '..' and /proc
+    were read, /dev/zero filled the memory, a FIFO hung the server."""
+    url, runs, _ = designer
+    runs.mkdir(exist_ok=True)
+    os.mkfifo(runs / "pipe.csv")
+    (runs / "link.csv").symlink_to(outside)
+    line = {"absolute": f"# waypoints = {outside}", "dot-dot": "# waypoints = " + "../" * 12 + str(outside)[1:],
+            "proc": "# waypoints = /proc/self/environ", "dev-zero": "# waypoints = /dev/zero",
+            "fifo": f"# waypoints = {runs / 'pipe.csv'}", "symlink": f"# waypoints = {runs / 'link.csv'}",
+            "fmu": f"# fmu.controller = {outside}"}[named]
+    start = time.monotonic()
+    status, reply = request(url, "POST", "/api/load", json.dumps({"text": line + "\n"}))
+    assert status == 422 and time.monotonic() - start < 10
+    assert reply["detail"].startswith("the file:1: ") and "S3CRET" not in reply["detail"]
+    assert ("is a FIFO, not a regular file" if named == "fifo" else "lies outside the folders") in reply["detail"]
+
+
+def test_a_loaded_scenario_may_name_a_waypoint_file_in_the_workspace(designer):
+    url, runs, _ = designer
+    runs.mkdir(exist_ok=True)
+    (runs / "path.csv").write_text("north [m],east [m]\n0,0\n5,0\n")
+    status, reply = request(url, "POST", "/api/load",
+                            json.dumps({"text": f"# waypoints = {runs / 'path.csv'}\n# stop_time [min] = 1\n"}))
+    assert status == 200 and reply["values"]["stop_time"] == 60.0
+
+
+def test_a_run_file_that_links_out_of_its_folder_is_not_served(designer, outside):
+    """main: a symlink in a run's folder was followed (is_file() looks through it)."""
+    url, runs, app = designer
+    run_id = request(url, "POST", "/api/runs", DESIGN)[1]["id"]
+    (runs / run_id / "leak.csv").symlink_to(outside)
+    status, reply = request(url, "GET", f"/api/runs/{run_id}/files/leak.csv")
+    assert status == 404 and "S3CRET" not in json.dumps(reply)
+    assert request(url, "POST", f"/api/runs/{run_id}/cancel")[1] == {"cancelled": True}
+
+
+def test_a_cancelled_run_is_reaped_with_nothing_queued(designer):
+    """main: the ended process stayed <defunct> until a run was queued (the watcher polled
+    the processes only then). Nothing is requested after the cancel here."""
+    url, _, app = designer
+    run_id = request(url, "POST", "/api/runs", DESIGN)[1]["id"]
+    pid = app.app.state.jobs.get(run_id).process.pid
+    time.sleep(1.0)
+    assert request(url, "POST", f"/api/runs/{run_id}/cancel")[1] == {"cancelled": True}
+    stat = f"/proc/{pid}/stat"
+    deadline = time.monotonic() + 20
+    while os.path.exists(stat) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    state = open(stat).read().rsplit(")", 1)[1].split()[0] if os.path.exists(stat) else "reaped"
+    assert state == "reaped"

@@ -141,13 +141,13 @@ def positive(value: float, where: str, what: str) -> float:
 
 
 def seconds(text: str, unit: str | None, where: str, what: str) -> float:
-    """A time setting in seconds, > 0: `text` in `unit` (None: [s]; [ms], [min], [h] converted)."""
+    """A time in seconds: `text` in `unit` (None: [s]; [ms], [min], [h] converted)."""
     value = parse_number(text, where, what)
     try:
         value = convert(what, value, unit, "s")
     except UserError as error:
         raise ScenarioError(f"{where}: {error}") from None
-    return positive(value, where, what)
+    return value
 
 
 def _no_unit(key: str, unit: str | None, where: str) -> None:
@@ -162,7 +162,7 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
             getattr(scenario, kind).append((key[len(kind) + 1:], unit, text, where))
             return
     if key.startswith("step."):
-        scenario.steps[key[5:]] = Value(seconds(text, unit, where, key), None, where)
+        scenario.steps[key[5:]] = Value(positive(seconds(text, unit, where, key), where, key), None, where)
         return
     if "." in key and not key.startswith("fmu."):
         scenario.parameters[key] = parse_assignment(f"{key} [{unit}]={text}" if unit else f"{key}={text}",
@@ -172,7 +172,7 @@ def _apply_setting(scenario: Scenario, key: str, unit: str | None, text: str, wh
         raise ScenarioError(f"{where}: unknown setting '{key}'{suggest(key, KEYS)}; settings are "
                             f"{', '.join(KEYS)}, step.INSTANCE, fmu.INSTANCE, instance.variable, grid.NAME and random.NAME")
     if key in ("stop_time", "output_interval"):
-        setattr(scenario, key, seconds(text, unit, where, key))
+        setattr(scenario, key, positive(seconds(text, unit, where, key), where, key))
         return
     _no_unit(key, unit, where)
     if key in ("samples", "seed"):

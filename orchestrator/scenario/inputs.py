@@ -26,7 +26,7 @@ MAX_FMU_BYTES = 1_000_000_000        # an FMU with binaries for every platform i
 
 def _kind(mode: int) -> str:
     """What a file that is not regular is, for the message."""
-    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a device"),
+    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a device"),
              (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"))
     return next((name for test, name in kinds if test(mode)), "not a regular file")
 
@@ -72,7 +72,7 @@ def read_input(path: Path, what: str, limit: int) -> bytes:
     if len(data) > limit:
         raise UserError(f"{path}: the {what} grew past the {limit} bytes it may have while it was read")
     if size == 0 and data:
-        raise UserError(f"{path}: the {what} is a pseudo-file (of /proc or /sys), not a regular file")
+        raise UserError(f"{path}: the {what} is a pseudo-file, not a regular file (as in /proc or /sys)")
     return data
 
 
