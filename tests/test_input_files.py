@@ -30,9 +30,10 @@ def _two_gigabytes() -> None:
 
 
 def cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    """`orchestrator ARGS` as a process; 60 s at most (a read that hangs fails the test)."""
+    """`orchestrator ARGS` as a process with SECRET first in its environment (what reading
+    /proc/self/environ would show); 60 s at most (a read that hangs fails the test)."""
     return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True,
-                          timeout=60, cwd=cwd, preexec_fn=_two_gigabytes)
+                          timeout=60, cwd=cwd, preexec_fn=_two_gigabytes, env={"TOKEN": SECRET, **os.environ})
 
 
 def refused(done: subprocess.CompletedProcess, *parts: str) -> str:
@@ -72,18 +73,18 @@ def test_a_scenario_that_is_no_regular_file_is_refused_at_once(folders, tmp_path
 
 
 @pytest.mark.parametrize("line, message", [
-    ("# waypoints = pipe.csv", "the waypoint file is a FIFO"),
+    ("# waypoints = pipe.csv", "{folder}/pipe.csv: the waypoint file is a FIFO"),
     ("# waypoints = /dev/zero", "the waypoint file '/dev/zero' lies outside"),
     ("# waypoints = /proc/self/environ", "the waypoint file '/proc/self/environ' lies outside"),
     ("# waypoints = ../elsewhere/secret.csv", "the waypoint file '../elsewhere/secret.csv' lies outside"),
     ("# waypoints = link.csv", "the waypoint file 'link.csv' lies outside"),
-    ("# fmu.controller = pipe.csv", "the FMU is a FIFO"),
+    ("# fmu.controller = pipe.csv", "{folder}/pipe.csv: the FMU is a FIFO"),
     ("# fmu.controller = ../elsewhere/secret.csv", "the FMU '../elsewhere/secret.csv' lies outside"),
 ])
 def test_a_file_a_scenario_names_is_a_regular_file_in_its_folders(folders, tmp_path, line, message):
     """main: the FIFO hung, /dev/zero filled the memory, '..', symlinks and /proc were read."""
     path = scenario(folders[0], line + "\n")
-    stderr = refused(cli("run", str(path), "--out", str(tmp_path / "run")), f"{path}:1: ", message)
+    stderr = refused(cli("run", str(path), "--out", str(tmp_path / "run")), f"{path}:1: " + message.format(folder=folders[0]))
     assert "S3CRET" not in stderr
 
 

@@ -216,7 +216,7 @@ def _named_file(scenario: Scenario, name: str, where: str, what: str, use):
         return use(inside(scenario.path.parent, name, scenario.roots, where, what))
     except UserError as error:
         message = str(error)
-        raise ScenarioError(message if message.startswith(where) else f"{where}: {what}: {message}") from None
+        raise ScenarioError(message if message.startswith(where) else f"{where}: {message}") from None
 
 
 def _read_table(rows: list[tuple[int, list[str]]], path: Path, linear: set[str]) -> list[Series]:
