@@ -347,7 +347,9 @@ def command_sweep(args: argparse.Namespace) -> int:
                          parameters=dict(parse_assignment(s, "--set") for s in args.set))
     fmu_dir = _fmu_dir(args)
     _check_axes(grid + rand, fmu_dir)
-    check_points(scenario, grid + rand, options, fmu_dir)
+    for warning in check_points(scenario, grid + rand, options, fmu_dir):
+        if not args.quiet:
+            print(f"warning: {warning}", file=sys.stderr)
     out = prepare(args.out or Path("runs") / "sweeps" / scenario.name)
     bar = None
     if not args.quiet and sys.stderr.isatty():

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import tempfile
+from pathlib import Path
 
 import pytest
 from fmpy.fmi2 import FMU2Slave
@@ -83,3 +85,19 @@ def pytest_unconfigure(config):
     if "status" in _EXIT:
         from orchestrator.cli import exit_without_finalizers
         exit_without_finalizers(_EXIT["status"])
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """mount(size) -> a tmpfs of that size (root, as here and in CI), unmounted after."""
+    mounted = []
+
+    def mount(size: str) -> Path:
+        folder = tmp_path / f"disk{len(mounted)}"
+        folder.mkdir()
+        subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)], check=True)
+        mounted.append(folder)
+        return folder
+    yield mount
+    for folder in mounted:
+        subprocess.run(["umount", str(folder)], check=False)

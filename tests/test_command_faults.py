@@ -11,9 +11,10 @@ import subprocess
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
-from test_faults import leftovers, run, small_disk, start  # noqa: F401  (small_disk: a fixture)
+from processes import leftovers, run, start
 
 
 @pytest.fixture(scope="module")
@@ -156,8 +157,8 @@ def test_animate_interrupted_or_twice_at_once_leaves_one_whole_file(fmu_dir, tmp
     (("--grid", "controller.frequency=1:2:2", "--step", "propulsion=0.0077"), "integer multiples"),
     (("--grid", "controller.frequency=1:2:2", "--stop-time", "1.00001"), "multiple of the base step"),
     (("--grid", "controller.frequency [m]=1:2:2",), "does not fit the variable's unit"),
-    (("--grid", "controller.frequency=-5:2:2",), "below its minimum"),
-    (("--random", "controller.frequency=choice(1,200)", "--samples", "2"), "above its maximum"),
+    (("--grid", "controller.frequency=-5:-1:2",), "below its minimum"),
+    (("--random", "controller.frequency=choice(100,200)", "--samples", "2"), "above its maximum"),
     (("--random", "controller.frequency=uniform(1,2)", "--samples", "-1"), "--samples"),     # KeyError on main
     (("--random", "controller.frequency=uniform(1,2)", "--samples", "2", "--seed", "-1"), "--seed"),
 ])
@@ -167,6 +168,15 @@ def test_a_sweep_whose_every_point_would_fail_is_refused_before_the_cluster(fmu_
                     "--stop-time", "1", *options)
     assert one_line(code, err, 2, named), err
     assert not (tmp_path / "sweep" / "sweep.csv").exists()
+
+
+def test_a_sweep_with_some_bad_axis_values_warns_and_runs_the_others(fmu_dir, tmp_path):
+    """20 Hz is over the frequency's 10 Hz: that point fails, 5 Hz runs; one warning line."""
+    code, err = run("sweep", "forward", "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "sweep"),
+                    "--stop-time", "1", "--grid", "controller.frequency=5:20:2", "--workers", "1")
+    assert code == 0 and err.count("warning: --grid controller.frequency: 1 of its 2") == 1, err
+    table = pd.read_csv(tmp_path / "sweep" / "sweep.csv")
+    assert sorted(table["status"]) == ["failed", "ok"]
 
 
 def test_a_sweep_whose_every_point_failed_exits_1(fmu_dir, tmp_path):

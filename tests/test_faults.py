@@ -5,40 +5,16 @@ disk afterwards."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-
-def start(*args, env=None):
-    return subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, **(env or {})})
-
-
-def run(*args, env=None):
-    done = start(*args, env=env)
-    out, err = done.communicate(timeout=600)
-    return done.returncode, err
-
-
-def wait_for(path: Path, timeout: float = 60.0) -> None:
-    """Until `path` exists (the first process has claimed its folder)."""
-    end = time.monotonic() + timeout
-    while not path.exists():
-        assert time.monotonic() < end, f"{path} never appeared"
-        time.sleep(0.05)
-
-
-def leftovers(folder: Path) -> list[str]:
-    """Temporary or empty files a run left in `folder`."""
-    return [p.name for p in folder.iterdir() if ".tmp" in p.name or (p.is_file() and p.stat().st_size == 0)]
+from processes import leftovers, run, start, wait_for
 
 
 def test_a_second_run_into_a_busy_folder_is_refused_and_the_first_is_whole(fmu_dir, tmp_path):
@@ -137,22 +113,6 @@ def test_a_failed_rerun_leaves_no_older_results_beside_its_summary(fmu_dir, tmp_
     assert json.loads((out / "summary.json").read_text())["status"] == "failed"
     assert not list(out.glob("*.png")) and not (out / "report.html").exists()
     assert pd.read_csv(out / "results.csv").iloc[:, 0].tolist() == [0.0]      # the failed run's, not the old 2 s
-
-
-@pytest.fixture
-def small_disk(tmp_path):
-    """mount(size) -> a tmpfs of that size (root, as here and in CI), unmounted after."""
-    mounted = []
-
-    def mount(size: str) -> Path:
-        folder = tmp_path / f"disk{len(mounted)}"
-        folder.mkdir()
-        subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)], check=True)
-        mounted.append(folder)
-        return folder
-    yield mount
-    for folder in mounted:
-        subprocess.run(["umount", str(folder)], check=False)
 
 
 @pytest.mark.parametrize("size", ["200k", "2500k"])

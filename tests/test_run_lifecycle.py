@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from orchestrator.hosts.fmu_builder import build_controller
-from test_faults import leftovers, run, small_disk, start, wait_for  # noqa: F401 (small_disk: a fixture)
+from processes import leftovers, run, start, wait_for
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
@@ -138,7 +138,7 @@ def _scenario(folder: Path, fmu: Path | None) -> Path:
 def test_a_state_saved_with_another_fmu_swapped_in_is_refused(fmu_dir, own_controllers, tmp_path):
     """Issue 32 kind 2: resumed without the swapped-in FMU, exit 0 and results of neither."""
     state = tmp_path / "state.json"
-    common = ("--fmu-dir", str(fmu_dir), "--no-plots", "--quiet")
+    common = ("--fmu-dir", str(fmu_dir), "--no-plots", "--quiet", "--allow-dir", str(own_controllers[0].parent))
     code, err = run("run", str(_scenario(tmp_path, own_controllers[0])), "--out", str(tmp_path / "own"),
                     "--save-state", "2", str(state), *common)
     assert code == 0, err
@@ -151,7 +151,7 @@ def test_a_state_saved_with_another_fmu_swapped_in_is_refused(fmu_dir, own_contr
 def test_a_user_fmu_that_raises_is_named_by_its_file_and_instance(fmu_dir, own_controllers, tmp_path):
     raising = own_controllers[1]
     code, err = run("run", str(_scenario(tmp_path, raising)), "--fmu-dir", str(fmu_dir), "--out",
-                    str(tmp_path / "run"), "--no-plots", "--quiet")
+                    str(tmp_path / "run"), "--no-plots", "--quiet", "--allow-dir", str(raising.parent))
     assert code == 1 and one_line(err) and f"controller (FMU {raising})" in err and "my bug" in err, err
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["status"] == "failed" and str(raising) in summary["error"]

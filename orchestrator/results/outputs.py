@@ -21,10 +21,12 @@ class WriteError(UserError):
 
 
 def writable(folder: Path, what: str) -> Path:
-    """Create `folder` and write and remove a probe of PROBE_BYTES in it, before any work;
-    UserError naming `what` (the option, e.g. '--out x') when the folder cannot be made
-    or written: a read-only or full disk, a path under /proc, a name too long."""
+    """Check, before any work, that `folder` can be created and takes a probe of
+    PROBE_BYTES; UserError naming `what` (the option, e.g. '--out x') when it cannot: a
+    read-only or full disk, a path under /proc, a name too long. The folders made for the
+    check are removed again (a command refused later leaves none): the writer makes them."""
     folder = Path(folder)
+    made = [p for p in (folder, *folder.parents) if not p.exists()]
     probe = folder / f".write_test.{os.getpid()}"
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -35,11 +37,18 @@ def writable(folder: Path, what: str) -> Path:
     except OSError as error:
         raise UserError(f"{what}: {folder} cannot be written ({error.strerror or error})") from None
     finally:
-        try:
-            probe.unlink(missing_ok=True)
-        except OSError:
-            pass
+        _remove(probe, made)
     return folder
+
+
+def _remove(probe: Path, made: list[Path]) -> None:
+    """The probe and then the folders `made` for it, deepest first, as far as they go."""
+    try:
+        probe.unlink(missing_ok=True)
+        for path in made:
+            path.rmdir()
+    except OSError:
+        pass
 
 
 def write_file(path: Path, write) -> Path:

@@ -148,23 +148,35 @@ def points(grid: list[Axis], rand: list[Axis], samples: int | None, seed: int) -
     return [dict(combo) | draw for combo in combos for draw in draws]
 
 
-def check_points(scenario: Scenario, axes: list[Axis], options, fmu_dir: Path) -> None:
+def check_points(scenario: Scenario, axes: list[Axis], options, fmu_dir: Path) -> list[str]:
     """UserError, before the cluster starts, for what would fail every point: the checks a
     run makes before its first step (master.CoSimulation: stop time, steps, output
     interval, --set values, units and ranges; nothing instantiated) on the sweep's common
-    settings, then each axis's values (a grid's every value, a random axis's bounds or
-    choices, a normal's mean) in its unit against the variable's range."""
+    settings, then an axis none of whose values (a grid's every value, a random axis's
+    bounds or choices, a normal's mean) passes its unit and range. Returns a warning for
+    each axis with some values that fail: those points fail, the others run."""
     from ..cosim.master import CoSimulation
     from ..cosim.plan import resolve_parameters
     from ..cosim.system import fish_system
 
     sim = CoSimulation(fish_system(), scenario, Path(fmu_dir), options)
+    warnings = []
     for axis in axes:
         kind = "grid" if axis.values else "random"
         values = axis.values or (axis.arguments[:1] if axis.distribution == "normal" else axis.arguments)
+        errors = []
         for value in values:
-            resolve_parameters(sim.instances, {axis.name: Value(value, axis.unit, f"--{kind} {axis.name}")},
-                               sim.driven)
+            try:
+                resolve_parameters(sim.instances, {axis.name: Value(value, axis.unit, f"--{kind} {axis.name}")},
+                                   sim.driven)
+            except UserError as error:
+                errors.append(error)
+        if len(errors) == len(values):
+            raise errors[0]
+        if errors:
+            warnings.append(f"--{kind} {axis.name}: {len(errors)} of its {len(values)} checked values fail "
+                            f"(the points with them will fail), e.g. {errors[0]}")
+    return warnings
 
 
 def point_key(scenario_text: str, options: dict, point: dict) -> str:

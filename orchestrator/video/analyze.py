@@ -232,6 +232,7 @@ def _write_outputs(out_dir: Path, report: dict, footage: Footage, roi, result: T
                    signals: tuple, scale: float | None, overlay_video: bool) -> None:
     """midline.csv, the figures (signals: times, tip, angle, bouts), the overlay if asked
     for, and kinematics.json last (its presence marks a finished analysis)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
     _write_midline_csv(out_dir / "midline.csv", lines, result.centroids, by_frame, footage.fps, scale)
     from .figures import contact_sheet, overlay, signal_figures
     signal_figures(out_dir, *signals, report, scale)

@@ -287,7 +287,8 @@ def render_video(run_dir: Path, out: Path | None, look: Look, start: float = 0.0
     if out.suffix and out.suffix.lower() not in VIDEO_SUFFIXES:
         raise UserError(f"--out {out}: write .mp4, .avi, .mov or a folder for PNG frames")
     scene = Scene(run_dir, look, start, duration)
-    writable(out.parent if out.suffix else out, f"--out {out}")
+    folder = writable(out.parent if out.suffix else out, f"--out {out}")
+    folder.mkdir(parents=True, exist_ok=True)
     write_video(out, scene.frames(), look.fps, (look.width, look.height))
     truth = scene.truth
     truth_path = out.with_name(out.name + ".truth.json") if out.suffix else out / "truth.json"
