@@ -38,7 +38,7 @@ from pathlib import Path
 from .hosts.fmu_builder import DEFAULT_BUILD_DIR, SCENARIO_DIR, ensure_built
 from .waiting import announced
 from .errors import UserError
-from .stopping import exceptions_for_signals, exit_code, signal_name
+from .stopping import RECEIVED, exceptions_for_signals, exit_code, signal_name
 from .cosim.plan import RunOptions
 from .results.folder import prepare
 from .results.outputs import failed_writes, writable
@@ -98,8 +98,11 @@ def _needs(extra: str, command: str) -> None:
 
 
 def _fmu_dir(args: argparse.Namespace) -> Path:
-    """--fmu-dir as given, or build/ after building what is missing or out of date."""
+    """--fmu-dir as given (UserError when it lacks one of the FMUs), or build/ after
+    building what is missing or out of date."""
     if args.fmu_dir:
+        from .hosts.info import require_fmus
+        require_fmus(fish_system(), Path(args.fmu_dir))
         return Path(args.fmu_dir)
     ensure_built(DEFAULT_BUILD_DIR, quiet=getattr(args, "quiet", False))
     return DEFAULT_BUILD_DIR
@@ -187,9 +190,8 @@ def command_verify(args: argparse.Namespace) -> int:
 @_writes
 def command_plot(args: argparse.Namespace) -> int:
     from .figures.plots import all_figures
-    run_dir = Path(args.run_dir)
-    if not (run_dir / "results.csv").exists() or not (run_dir / "summary.json").exists():
-        raise UserError(f"{run_dir}: not a run directory (it needs results.csv and summary.json)")
+    from .figures.source import run_folder
+    run_dir = run_folder(args.run_dir, ("results.csv", "summary.json"))
     from .results.report import write_report
     writable(run_dir, "plot")
     for path in all_figures(run_dir) + [write_report(run_dir)]:
@@ -200,9 +202,8 @@ def command_plot(args: argparse.Namespace) -> int:
 @_writes
 def command_animate(args: argparse.Namespace) -> int:
     from .figures.animate import animate
-    run_dir = Path(args.run_dir)
-    if not (run_dir / "results.csv").exists():
-        raise UserError(f"{run_dir}: not a run directory (it has no results.csv)")
+    from .figures.source import run_folder
+    run_dir = run_folder(args.run_dir)
     start = time.perf_counter()
     path = animate(run_dir, args.view, args.format, args.fps, progress=sys.stderr.isatty())
     print(f"{path} ({time.perf_counter() - start:.1f} s)")
@@ -382,8 +383,11 @@ def command_gui(args: argparse.Namespace) -> int:
         raise UserError(f"--port must be in 1-65535, got {args.port}")
     if args.max_runs is not None and args.max_runs < 1:
         raise UserError(f"--max-runs must be >= 1, got {args.max_runs}")
+    fmu_dir = _fmu_dir(args)
+    runs = writable(Path(args.runs), f"--runs {args.runs}")
+    runs.mkdir(parents=True, exist_ok=True)
     listening = _listening_socket(args.host, args.port)
-    app = create_app(SCENARIO_DIR, _fmu_dir(args), Path(args.runs), host=args.host, port=args.port,
+    app = create_app(SCENARIO_DIR, fmu_dir, runs, host=args.host, port=args.port,
                      allow_hosts=args.allow_host, max_running=args.max_runs)
     if is_wildcard(args.host):
         print(f"warning: --host {args.host} opens the designer to every machine that can reach this one: anyone "
@@ -430,10 +434,7 @@ def command_interop(args: argparse.Namespace) -> int:
     from .studies.interop import crosscheck, table
     if not (args.step > 0 and math.isfinite(args.stop_time) and args.stop_time > args.step):
         raise UserError(f"interop: need 0 < --step < --stop-time, got {args.step:g} and {args.stop_time:g}")
-    from .hosts.info import require_fmus
-    fmu_dir = _fmu_dir(args)
-    require_fmus(fish_system(), fmu_dir)
-    runs = crosscheck(fish_system(), fmu_dir, args.stop_time, args.step)
+    runs = crosscheck(fish_system(), _fmu_dir(args), args.stop_time, args.step)
     print(table(runs))
     return 0
 
@@ -586,7 +587,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with exceptions_for_signals():          # SIGTERM too unwinds: every temporary is removed
             args = build_parser().parse_args(argv)
-            return args.func(args)
+            code = args.func(args)
+        if code == 0 and RECEIVED:              # a signal whose exception a finalizer dropped
+            print(f"orchestrator: {signal_name(RECEIVED[0])}", file=sys.stderr)
+            return 128 + RECEIVED[0]
+        return code
     except UserError as error:
         if debug:
             raise

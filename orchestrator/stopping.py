@@ -39,22 +39,38 @@ def exit_at_once(signum, frame) -> None:
     os._exit(128 + signum)
 
 
+RECEIVED: list[int] = []     # the signals exceptions_for_signals has turned into exceptions
+
+
 def _raise_for(signum, frame) -> None:
-    """SIGINT as KeyboardInterrupt, SIGTERM as Terminated."""
+    """SIGINT as KeyboardInterrupt, SIGTERM as Terminated, noted in RECEIVED: an exception
+    raised inside a finalizer is printed and dropped by Python, the signal must not be."""
+    RECEIVED.append(signum)
     raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+
+def _unraisable(report) -> None:
+    """sys.unraisablehook that drops a signal's exception (noted in RECEIVED) raised where
+    Python cannot propagate it (a finalizer, a weakref callback) instead of printing a
+    traceback; every other one goes to Python's own hook."""
+    if not isinstance(report.exc_value, KeyboardInterrupt):
+        sys.__unraisablehook__(report)
 
 
 @contextmanager
 def exceptions_for_signals():
-    """While entered (in the main thread), SIGINT and SIGTERM raise exceptions (_raise_for);
-    the handlers before are restored after."""
+    """While entered (in the main thread), SIGINT and SIGTERM raise exceptions (_raise_for),
+    and one raised in a finalizer is dropped silently (_unraisable: RECEIVED has it); the
+    handlers before are restored after."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = {s: signal.signal(s, _raise_for) for s in SIGNALS}
+    hook, sys.unraisablehook = sys.unraisablehook, _unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = hook
         for signum, handler in previous.items():
             signal.signal(signum, handler)
 

@@ -85,13 +85,15 @@ class Lab:
         self.mounted: list[Path] = []
         self.can_mount = False
         self.analysis_s = 0.0
+        self.refusal_s = 0.0               # analyze-video refusing an argument: its imports, no analysis
+        self.python_start_s = 0.0          # Python's own start before a command's first line (site, .pth files)
         self.places = {"root": str(self.root), "fmu": str(self.fmu), "secret": str(self.root / "secret" / "passwd"),
                        "secret_csv": str(self.root / "secret" / "creds.csv"), "fifo": str(self.root / "fifo"),
                        "state": str(self.root / "state.json"), "clip": str(self.root / "clip.mp4"),
                        "swapped": str(self.root / "user" / "FishCurrent.fmu"),
                        "raising": str(self.root / "user" / "Raising.fmu"),
                        "raising_setup": str(self.root / "user" / "RaisingSetup.fmu"),
-                       "swapped_dir": str(self.root / "swapped_fmus"), "base": str(self.root / "base")}
+                       "swapped_dir": str(self.root / "swapped_fmus"), "user_dir": str(self.root / "user"), "base": str(self.root / "base")}
 
     def env(self, tmpdir: Path) -> dict:
         return {**os.environ, "TMPDIR": str(tmpdir), "ROBOFISH_CACHE_DIR": str(self.root / "cache"),
@@ -116,8 +118,22 @@ class Lab:
         start = time.monotonic()
         self._must(cli + ["analyze-video", self.places["clip"], "--out", str(self.root / "analysis")], "an analysis")
         self.analysis_s = time.monotonic() - start
+        start = time.monotonic()
+        subprocess.run(cli + ["analyze-video", self.places["clip"], "--max-pixels", "0"], cwd=self.root,
+                       env=self.env(self.root / "tmp"), capture_output=True)
+        self.refusal_s = time.monotonic() - start
         self._patched_fmus()
         self.can_mount = self._probe_mount()
+        self.python_start_s = self._python_start()
+
+    def _python_start(self) -> float:
+        """The shortest of three starts of a bare Python in the cases' environment [s]."""
+        times = []
+        for _ in range(3):
+            began = time.monotonic()
+            subprocess.run([sys.executable, "-c", "pass"], env=self.env(self.root / "tmp"), check=True)
+            times.append(time.monotonic() - began)
+        return min(times)
 
     def _must(self, argv: list[str], what: str) -> None:
         done = subprocess.run(argv, cwd=self.root, env=self.env(self.root / "tmp"), capture_output=True, text=True)
@@ -315,6 +331,7 @@ def copy_run(name: str = "run", into: str = "") -> Callable:
         folder.mkdir(parents=True, exist_ok=True)
         for file in RUN_FILES:
             shutil.copy(lab.root / "base" / file, folder / file)
+        (folder / ".lock").touch()          # what a run leaves: the folder is an earlier run's
         o.extra.setdefault("before", {})[str(folder)] = _digest(folder)
     return setup
 
@@ -510,12 +527,15 @@ def stopped_whole(name: str = "run", statuses: tuple = ("interrupted",)) -> Call
     return check
 
 
-def quicker_than_the_analysis(fraction: float = 0.7) -> Callable:
-    """A refusal of analyze-video's outputs comes before the analysis, not after it."""
+def quicker_than_the_analysis(fraction: float = 0.5) -> Callable:
+    """A refusal of analyze-video's outputs comes before the analysis, not after it: within
+    an argument's refusal (the command's imports) and `fraction` of the analysis proper."""
     def check(o: Outcome) -> str | None:
-        if o.code in (0, None) or o.seconds < fraction * o.lab.analysis_s:
+        lab = o.lab
+        if o.code in (0, None) or o.seconds < lab.refusal_s + fraction * (lab.analysis_s - lab.refusal_s):
             return None
-        return f"refused only after the whole analysis ({o.seconds:.1f} s; the analysis takes {o.lab.analysis_s:.1f} s)"
+        return (f"refused only after the analysis ({o.seconds:.1f} s; a bad argument is refused in "
+                f"{lab.refusal_s:.1f} s, the whole analysis takes {lab.analysis_s:.1f} s)")
     return check
 
 
@@ -527,18 +547,32 @@ def not_refused_silently(o: Outcome) -> str | None:
 # ---- drivers: how a case's command is run ----------------------------------------------------------------
 
 def wait_until(o: Outcome, process: subprocess.Popen, moment: tuple, timeout: float) -> bool:
-    """Until the moment ('after', seconds) or ('appears', glob under the case folder) has
-    come; False when the process ended (or the time ran out) first."""
+    """Until the moment ('after', seconds), ('into_imports', seconds after Python's own
+    start, which no command can guard), ('appears', glob under the case folder) or
+    ('claimed', a .lock the process has written its pid into) has come; False when the
+    process ended (or the time ran out) first."""
     began, (what, value) = time.monotonic(), moment
     while time.monotonic() - began < timeout:
         if what == "after" and time.monotonic() - began >= value:
             return True
+        if what == "into_imports" and time.monotonic() - began >= o.lab.python_start_s + value:
+            return True
         if what == "appears" and any(True for _ in o.folder.glob(value)):
+            return True
+        if what == "claimed" and _text(o.folder / value) == str(process.pid):
             return True
         if process.poll() is not None:
             return False
         time.sleep(0.002)
     return False
+
+
+def _text(path: Path) -> str:
+    """The text of `path`, or '' while it is missing."""
+    try:
+        return path.read_text().strip()
+    except OSError:
+        return ""
 
 
 def signals(moment: tuple, *sent: tuple[int, float]) -> Callable:
@@ -906,15 +940,16 @@ def kind2_text() -> list[Case]:
 
 def kind2_resume() -> list[Case]:
     """A state resumes only into the FMUs it was saved from."""
-    save = ["--stop-time", "2", "--save-state", "1", "{d}/s.json", "--no-plots", "--quiet", "--out", "{d}/first"]
-    resume = ["--stop-time", "2", "--resume", "{d}/s.json", *RUN]
+    allow = ["--allow-dir", "{user_dir}"]          # the FMUs swapped in lie there
+    save = ["--stop-time", "2", "--save-state", "1", "{d}/s.json", "--no-plots", "--quiet", "--out", "{d}/first", *allow]
+    resume = ["--stop-time", "2", "--resume", "{d}/s.json", *RUN, *allow]
     swap = scenario("swap.csv", "# fmu.current = {swapped}")
     plain_ = scenario("plain.csv")
     return [
         Case(2, "resume with a swapped FMU (fmu.current)", ["run", "{d}/swap.csv", *resume],
-             (plain_, swap, _saved(["run", "{d}/plain.csv", *save]))),
+             (plain_, swap, _saved(["run", "{d}/plain.csv", *save])), checks=(named("FMU"),)),
         Case(2, "resume without the swapped FMU it was saved with", ["run", "{d}/plain.csv", *resume],
-             (plain_, swap, _saved(["run", "{d}/swap.csv", *save]))),
+             (plain_, swap, _saved(["run", "{d}/swap.csv", *save])), checks=(named("FMU"),)),
         Case(2, "resume with another --fmu-dir of other FMUs", ["run", "{d}/plain.csv", *resume,
              "--fmu-dir", "{swapped_dir}"], (plain_, _saved(["run", "{d}/plain.csv", *save]))),
         Case(2, "resume into another scenario", ["run", "zigzag", *resume], (_saved(["run", "forward", *save]),)),
@@ -1004,8 +1039,9 @@ def kind3_signals() -> list[Case]:
                           expect=frozenset({130, 143}), checks=(stopped_whole(statuses=("ok",)),), timeout=120))
     for first, second in pairs[:1] + pairs[5:6]:
         label = f"{signal.Signals(first[0]).name} then {signal.Signals(second[0]).name}"
-        cases.append(Case(3, f"{label} while the FMUs load", LONG_RUN, driver=signals(("appears", "run/.lock"), first,
-                          second), expect=frozenset({130, 143}), checks=(stopped_whole(),), timeout=60))
+        cases.append(Case(3, f"{label} while the FMUs load", LONG_RUN, (copy_run(),),
+                          driver=signals(("claimed", "run/.lock"), first, second), expect=frozenset({130, 143}),
+                          checks=(kept(),), timeout=60))
     return cases
 
 
@@ -1014,7 +1050,7 @@ def kind3_video() -> list[Case]:
     outs = [("--out /proc/x", ["--out", "/proc/x"], ()), ("--out a read-only disk", ["--out", "{d}/disk/v"],
             (disk("disk", "1m", readonly=True),)), ("--out a full disk", ["--out", "{d}/disk/v"],
             (disk("disk", "64k", full=True),)), ("--emit-scenario /proc/x/s.csv", ["--emit-scenario", "/proc/x/s.csv"], ()),
-            ("--emit-scenario /nonexistent/s.csv", ["--emit-scenario", "/nonexistent/s.csv"], ()),
+            ("--emit-scenario under a file", ["--emit-scenario", "{d}/file/s.csv"], (write("file", "x"),)),
             ("--emit-scenario on a read-only disk", ["--emit-scenario", "{d}/disk/s.csv"],
              (disk("disk", "1m", readonly=True),)), ("--out under a file", ["--out", "{d}/file/v"],
             (write("file", "x"),)), ("--overlay-video on a full disk", ["--overlay-video", "--out", "{d}/disk/v"],
@@ -1024,12 +1060,15 @@ def kind3_video() -> list[Case]:
                  mounts=bool(made) and "file" not in label, timeout=60) for label, option, made in outs]
 
 
+RENDERING = ("appears", "run/.animation_*.tmp.*")      # animate's temporary: frames being written
+
+
 def kind4_signals() -> list[Case]:
     """A signal at any moment ends in 130/143 and one line, and leaves no temporary file."""
     int_, term = signal.SIGINT, signal.SIGTERM
     code = {int_: frozenset({130}), term: frozenset({143})}
     plotted = ["run", "forward", "--stop-time", "2", "--quiet", "--out", "{d}/run"]
-    moments = [(f"{s:g} s after the start (imports)", ("after", s), LONG_RUN) for s in (0.05, 0.15, 0.3, 0.45, 0.7)]
+    moments = [(f"{s:g} s into the imports", ("into_imports", s), LONG_RUN) for s in (0.02, 0.05, 0.15, 0.3, 0.6)]
     moments += [("while the FMUs load", ("appears", "run/.lock"), LONG_RUN), ("while stepping", STEPPING, LONG_RUN),
                 ("while results.csv is written", ("appears", "run/.results.*.tmp.csv"),
                  ["run", "forward", "--stop-time", "900", *RUN]),
@@ -1045,10 +1084,10 @@ def kind4_signals() -> list[Case]:
                  driver=signals(("appears", "run/*.png"), (number, 0)), expect=code[number]),
             Case(4, f"{name} plot 0.3 s after the start", ["plot", "{d}/run"], (copy_run(),),
                  driver=signals(("after", 0.3), (number, 0)), expect=code[number]),
-            Case(4, f"{name} animate (gif) while it renders", ["animate", "{d}/run"], (copy_run(),),
-                 driver=signals(("after", 2.5), (number, 0)), expect=code[number]),
+            Case(4, f"{name} animate (gif) while it renders", ["animate", "{d}/run", "--fps", "200"], (copy_run(),),
+                 driver=signals(RENDERING, (number, 0)), expect=code[number]),
             Case(4, f"{name} animate (3d mp4) while it renders", ["animate", "{d}/run", "--view", "3d", "--format",
-                 "mp4"], (copy_run(),), driver=signals(("after", 2.5), (number, 0)), expect=code[number]),
+                 "mp4", "--fps", "200"], (copy_run(),), driver=signals(RENDERING, (number, 0)), expect=code[number]),
             Case(4, f"{name} render-video while it renders", ["render-video", "{d}/run", "--out", "{d}/run/f.mp4"],
                  (copy_run(),), driver=signals(("after", 1.5), (number, 0)), expect=code[number]),
             Case(4, f"{name} analyze-video while it analyses", ["analyze-video", "{clip}", "--out", "{d}/v",
@@ -1070,8 +1109,8 @@ def kind4_kills_and_pairs() -> list[Case]:
         Case(4, "plot after SIGKILL while the figures are drawn", ["run", "forward", "--stop-time", "2", "--quiet",
              "--out", "{d}/run"], driver=killed_then(("appears", "run/*.png"), ["plot", "{d}/run"]),
              expect=frozenset({0}), timeout=60),
-        Case(4, "animate after SIGKILL while it renders", ["animate", "{d}/run"], (copy_run(),),
-             driver=killed_then(("after", 2.5), ["animate", "{d}/run", "--fps", "5"]), expect=frozenset({0}), timeout=90),
+        Case(4, "animate after SIGKILL while it renders", ["animate", "{d}/run", "--fps", "200"], (copy_run(),),
+             driver=killed_then(RENDERING, ["animate", "{d}/run", "--fps", "5"]), expect=frozenset({0}), timeout=90),
         Case(4, "render-video after SIGKILL while it renders", ["render-video", "{d}/run"], (copy_run(),),
              driver=killed_then(("after", 1.5), ["render-video", "{d}/run", "--duration", "0.5"]),
              expect=frozenset({0}), timeout=90),
@@ -1129,7 +1168,7 @@ def kind5_damaged() -> list[Case]:
                   Case(5, f"{name} where summary.json is a folder", argv, (copy_run(), _as_folder("run/summary.json"))),
                   Case(5, f"{name} on a missing folder", [name, "{d}/nowhere"]),
                   Case(5, f"{name} on a full disk", argv, (disk("disk", "1m", run=True, full=True),
-                       _moved_to("disk")), expect=frozenset({1}), mounts=True, timeout=60),
+                       _moved_to("disk")), expect=frozenset({2}), mounts=True, timeout=60),
                   Case(5, f"{name} on a read-only disk", argv, (disk("disk", "1m", run=True, readonly=True),
                        _moved_to("disk")), expect=frozenset({1, 2}), mounts=True, timeout=60)]
     return cases
@@ -1279,7 +1318,7 @@ def kind6_sweeps() -> list[Case]:
 
 def kind6_user_fmus() -> list[Case]:
     """A user FMU that fails is named."""
-    run = ["run", "{d}/s.csv", *RUN]
+    run = ["run", "{d}/s.csv", *RUN, "--allow-dir", "{user_dir}"]
     return [Case(6, "a user FMU whose Python raises while stepping", run, (scenario("s.csv", "# fmu.current = {raising}"),),
                  expect=frozenset({1}), checks=(named("Raising.fmu"),)),
             Case(6, "a user FMU whose Python raises at set-up", run,
@@ -1314,7 +1353,7 @@ def kind6_video_options() -> list[Case]:
                               ("a glob matching nothing", (), "{d}/*.png")):
         cases.append(Case(6, f"analyze-video of {label}", ["analyze-video", path, "--out", "{d}/v"], made))
     cases.append(Case(6, "render-video onto a full disk says so", ["render-video", "{d}/run", "--out", "{d}/disk/f.mp4"],
-                      (copy_run(), disk("disk", "64k", full=True)), expect=frozenset({1}),
+                      (copy_run(), disk("disk", "64k", full=True)), expect=frozenset({2}),
                       checks=(named("No space left", "disk is full", "full"),), mounts=True))
     return cases
 
@@ -1410,8 +1449,8 @@ def main(argv: list[str] | None = None) -> int:
     print(table(results))
     print(f"({time.monotonic() - began:.0f} s)")
     for case, state, broken in results:
-        if state == "broken":
-            print(f"BROKEN kind {case.kind} {case.name}: {'; '.join(broken)}")
+        if state != "held":
+            print(f"{state.upper()} kind {case.kind} {case.name}: {'; '.join(broken)}")
     return 1 if any(state == "broken" for _, state, _ in results) else 0
 
 

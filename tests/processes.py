@@ -9,8 +9,11 @@ import time
 from pathlib import Path
 
 
+COMMAND = (sys.executable, "-m", "orchestrator.cli")
+
+
 def start(*args, env=None):
-    return subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *args], stdout=subprocess.PIPE,
+    return subprocess.Popen([*COMMAND, *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env={**os.environ, **(env or {})})
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from processes import leftovers, run, start
+from processes import COMMAND, leftovers, run, start
 
 
 @pytest.fixture(scope="module")
@@ -58,9 +58,9 @@ def test_a_damaged_run_folder_is_one_line(run_dir, tmp_path, command, results, s
     assert sorted(p.name for p in folder.iterdir()) == before
 
 
-@pytest.mark.parametrize("fps", ["1e9", "inf"])     # 0, -1 and nan were refused already
+@pytest.mark.parametrize("fps", ["1e9", "inf", "1e-9"])     # 0, -1 and nan were refused already
 def test_animate_refuses_a_frame_rate_it_cannot_draw(run_dir, tmp_path, fps):
-    """1e9 tried to allocate 1.27 TiB on main; inf raised in numpy."""
+    """1e9 tried to allocate 1.27 TiB on main; inf raised in numpy; 1e-9 overflowed the GIF's frame time."""
     folder = copy_run(run_dir, tmp_path / "run")
     code, err = run("animate", str(folder), f"--fps={fps}")
     assert one_line(code, err, 2, "--fps"), err
@@ -72,7 +72,7 @@ def test_animate_refuses_a_frame_rate_it_cannot_draw(run_dir, tmp_path, fps):
     (("--lighting-drift", "nan"), "--lighting-drift"), (("--start", "nan"), "--start"),
     (("--duration", "inf"), "--duration"), (("--seed", "-1"), "--seed"), (("--fps", "1e9"), "250000"),
     (("--size", "100000x100000"), "more than the 8294400"), (("--out", "/proc/x"), "--out /proc/x"),
-    (("--out", "/proc/x/f.mp4"), "--out /proc/x/f.mp4"),
+    (("--out", "/proc/x/f.mp4"), "--out /proc/x/f.mp4"), (("--start", "1e9"), "--start 1e+09 s"),
 ])
 def test_render_video_refuses_an_option_in_one_line(run_dir, option, named):
     code, err = run("render-video", str(run_dir), "--duration", "0.5", *option)
@@ -202,3 +202,44 @@ def test_interop_names_a_missing_fmu_folder(tmp_path):
     assert one_line(code, err, 2, "--fmu-dir /nonexistent: no such folder"), err
     code, err = run("interop", "--fmu-dir", str(tmp_path))
     assert one_line(code, err, 2, "missing FishCurrent.fmu"), err
+
+
+@pytest.mark.parametrize("command", ["plot", "animate", "render-video"])
+def test_a_run_folder_name_the_system_cannot_take_is_bad_input(tmp_path, command):
+    """A 300-character name: exit 1 (a failed write) on main, a bad argument now."""
+    code, err = run(command, str(tmp_path / ("x" * 300)))
+    assert one_line(code, err, 2, "not a run directory (File name too long)"), err
+
+
+@pytest.mark.parametrize("option, named", [
+    (("--runs", "/proc/x"), "--runs /proc/x"), (("--runs", __file__), f"--runs {__file__}"),
+    (("--fmu-dir", "/nonexistent"), "--fmu-dir /nonexistent: no such folder")])
+def test_the_designer_refuses_folders_it_cannot_use_before_it_serves(tmp_path, option, named):
+    """On main --runs /proc/x and a file were tracebacks, and --fmu-dir /nonexistent served."""
+    done = subprocess.run([*COMMAND, "gui", "--port", "8791", *option], capture_output=True, text=True, timeout=30)
+    assert one_line(done.returncode, done.stderr, 2, named), done.stderr
+
+
+def test_plot_after_a_killed_plot_leaves_no_temporary(run_dir, tmp_path):
+    """SIGKILL while a figure is written: its temporary stayed beside the next plot's figures."""
+    folder = copy_run(run_dir, tmp_path / "run")
+    killed = start("plot", str(folder))
+    end = time.monotonic() + 60
+    while not any(".tmp" in p.name for p in folder.iterdir()):
+        assert time.monotonic() < end and killed.poll() is None, "plot ended before it wrote a figure"
+        time.sleep(0.002)
+    killed.kill()
+    killed.wait(timeout=60)
+    code, err = run("plot", str(folder))
+    assert code == 0 and leftovers(folder) == [], (err, leftovers(folder))
+
+
+def test_a_sweep_leaves_nothing_in_the_temporary_folder(fmu_dir, tmp_path):
+    """Dask's dask-scratch-space stayed in TMPDIR after every sweep on main."""
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    code, err = run("sweep", "forward", "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "sweep"), "--stop-time",
+                    "1", "--grid", "controller.frequency=1:2:2", "--workers", "1", "--quiet",
+                    env={"TMPDIR": str(scratch)})
+    assert code == 0, err
+    assert list(scratch.iterdir()) == []

@@ -182,7 +182,7 @@ def test_a_sweep_that_cannot_be_run_is_refused_in_one_line_at_once(fmu_dir, tmp_
 
 @pytest.mark.parametrize("command", ["plot", "animate", "render-video"])
 @pytest.mark.parametrize("content, message", [
-    ("foo [s],body.x [m]\n0,1\n1,2\n", "the first column must be time [s], got 'foo [s]'"),
+    ("foo [s],body.x [m]\n0,1\n1,2\n", "its first column is not time [s]"),
     ("", "not a results CSV"),
     ("time [s],body.x [m]\n0,abc\n", "not a results CSV")])
 def test_drawing_a_results_file_without_time_or_numbers_is_one_line(tmp_path, command, content, message):

@@ -72,6 +72,38 @@ def test_a_scenario_that_is_no_regular_file_is_refused_at_once(folders, tmp_path
     refused(done, f"{name}: the scenario file is {kind}, not a regular file")
 
 
+def _sparse(path: Path) -> Path:
+    """A 20 GiB file of zeros that takes no space (its first line never ends)."""
+    with open(path, "wb") as out:
+        out.truncate(20 << 30)
+    return path
+
+
+@pytest.mark.parametrize("source", ["/dev/zero", "pipe", "sparse", "secret"])
+@pytest.mark.parametrize("command", ["resume", "plot", "info"])
+def test_the_other_files_a_command_reads_are_regular_files_never_echoed(fmu_dir, folders, tmp_path, command, source):
+    """A saved state (--resume), a run's results.csv (plot) and an FMU (info) as a device,
+    a FIFO, a sparse 20 GiB file or a file of secret text: on 265a65d a MemoryError, a hang
+    or a traceback; now one line at once that names the file and never quotes it."""
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "summary.json").write_text("{}")
+    target = {"resume": tmp_path / "state.json", "plot": run_dir / "results.csv", "info": tmp_path / "My.fmu"}[command]
+    if source == "pipe":
+        os.mkfifo(target)
+    elif source == "sparse":
+        _sparse(target)
+    elif source == "secret":
+        target.write_text(SECRET + "\n" + SECRET + "\n")
+    else:
+        target.symlink_to(source)
+    argv = {"resume": ["run", "forward", "--resume", str(target), "--fmu-dir", str(fmu_dir), "--out",
+                       str(tmp_path / "out")],
+            "plot": ["plot", str(run_dir)], "info": ["info", str(target)]}[command]
+    err = refused(cli(*argv), str(target))
+    assert "S3CRET" not in err
+
+
 @pytest.mark.parametrize("line, message", [
     ("# waypoints = pipe.csv", "{folder}/pipe.csv: the waypoint file is a FIFO"),
     ("# waypoints = /dev/zero", "the waypoint file '/dev/zero' lies outside"),

@@ -264,3 +264,22 @@ def test_an_output_folder_on_a_full_disk_or_too_long_a_name_is_one_line(fmu_dir,
         code, err = run(*command, "--fmu-dir", str(fmu_dir), "--out", str(out), "--no-plots" if command[0] == "run"
                         else "--quiet")
         assert code == 2 and one_line(err) and "output folder cannot be written" in err, err
+
+
+def test_a_signal_whose_exception_a_finalizer_drops_is_kept_and_not_printed():
+    """A Ctrl-C landing in a finalizer (a figure's __del__ while the last figures were drawn)
+    was printed as a traceback and lost: the command exited 0. It is noted and silent now."""
+    script = """
+import gc, os, signal, time
+from orchestrator.stopping import RECEIVED, exceptions_for_signals
+class Finalized:
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.2)              # the handler runs here, inside the finalizer
+with exceptions_for_signals():
+    Finalized()
+    gc.collect()
+print(RECEIVED)
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.strip() == "[2]" and done.stderr == "", done.stderr

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RunError, UserError
+from ..scenario.inputs import read_input
 from .fmu_cache import file_hash
 
 FORMAT = "robofish-saved-state/2"     # /1 had no checksum nor the FMU files in its fingerprint
@@ -116,11 +117,9 @@ def read(path: Path) -> dict:
     what is wrong."""
     path = Path(path)
     try:
-        if path.stat().st_size > MAX_BYTES:
-            raise UserError(f"--resume: {path} is not a saved state (over {MAX_BYTES >> 20} MB)")
-        document = json.loads(path.read_bytes())
-    except OSError as error:
-        raise UserError(f"--resume: cannot read {path}: {error.strerror or error}") from None
+        document = json.loads(read_input(path, "saved state", MAX_BYTES))
+    except UserError as error:                 # not a regular file, too large, unreadable
+        raise UserError(f"--resume: {error}") from None
     except (ValueError, UnicodeDecodeError, RecursionError):
         raise UserError(f"--resume: {path} is not a saved state (not JSON: truncated or damaged?)") from None
     if not isinstance(document, dict) or document.get("format") != FORMAT:

@@ -35,14 +35,16 @@ PALETTE = [255, 255, 255, 225, 225, 225, 70, 130, 200, 245, 160, 60, 120, 70, 20
            120, 200, 220, 20, 20, 20]
 
 
+MIN_FPS = 0.01           # frames a second: a GIF holds a frame at most 655 s, and no viewer waits longer
 MAX_FRAMES = 250_000      # frames of an animation or a rendered video (10000 s at 25 fps; 1e9 fps asked 1.27 TiB)
 
 
 def frames_of(frame, fps: float) -> dict[str, np.ndarray]:
     """The columns a drawing needs, at the frame times (linear interpolation); UserError
-    for an --fps that is no positive finite number or gives more than MAX_FRAMES frames."""
-    if not (math.isfinite(fps) and fps > 0):
-        raise UserError(f"--fps must be a positive finite number of frames a second, got {fps:g}")
+    for an --fps that is not finite, below MIN_FPS, or gives more than MAX_FRAMES frames."""
+    if not (math.isfinite(fps) and fps >= MIN_FPS):
+        raise UserError(f"--fps must be a finite number of at least {MIN_FPS:g} frames a second (a frame per "
+                        f"{1 / MIN_FPS:g} s), got {fps:g}")
     t = frame["time"].to_numpy()
     count = math.floor((t[-1] - t[0]) * fps + 1e-9) + 1
     if count > MAX_FRAMES:

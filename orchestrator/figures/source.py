@@ -14,8 +14,24 @@ from robofish.parameters import flatten
 
 from . import fishdraw
 from ..errors import UserError
+from ..results.folder import shown
+from ..scenario.inputs import read_input
 
+MAX_SUMMARY_BYTES = 50_000_000      # a summary is a few kB; its parameters and metrics stay far below this
 RECORDS = ("scenario", "metrics", "parameters", "parameters_as_written", "steps_s", "versions", "fish")
+
+
+def run_folder(name: str | Path, needs: tuple[str, ...] = ("results.csv",)) -> Path:
+    """`name` as a run directory holding the files `needs`; UserError naming it when it
+    does not, or when the system cannot look there (a name too long, a path through a file)."""
+    run_dir = Path(name)
+    try:
+        missing = [file for file in needs if not (run_dir / file).exists()]
+    except OSError as error:
+        raise UserError(f"{shown(run_dir)}: not a run directory ({error.strerror or error})") from None
+    if missing:
+        raise UserError(f"{run_dir}: not a run directory (it needs {' and '.join(needs)})")
+    return run_dir
 
 
 def read_summary(run_dir: Path, required: bool = True) -> dict:
@@ -26,9 +42,7 @@ def read_summary(run_dir: Path, required: bool = True) -> dict:
     if not path.exists() and not required:
         return {}
     try:
-        summary = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{path}: no run summary") from None
+        summary = json.loads(read_input(path, "run summary", MAX_SUMMARY_BYTES).decode())
     except (OSError, UnicodeDecodeError) as error:
         raise UserError(f"{path}: cannot be read as a run summary ({getattr(error, 'strerror', None) or 'not text'})"
                         ) from None

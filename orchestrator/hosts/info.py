@@ -12,6 +12,7 @@ from fmpy import read_model_description
 
 from ..errors import UserError, suggest
 from ..cosim.system import System
+from ..scenario.inputs import MAX_FMU_BYTES, check_input
 
 FIELDS = ("instance", "fmu", "name", "causality", "type", "unit", "start", "min", "max", "description")
 
@@ -29,8 +30,7 @@ def variables(system: System, fmu_dir: Path, name: str | None = None, causality:
                             f"{', '.join(c.name for c in system.components)}")
     rows = []
     for instance, path in sources:
-        if not path.exists():
-            raise UserError(f"{path}: FMU not found")
+        check_input(path, "FMU", MAX_FMU_BYTES)         # a FIFO or a device is refused, never read
         try:
             md = read_model_description(str(path))
         except Exception as error:          # fmpy: BadZipFile, KeyError, bare Exception for a bad XML

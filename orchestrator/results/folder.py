@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 import numpy as np
 
 from ..errors import UserError
+from ..scenario.inputs import check_input
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -48,11 +49,11 @@ def prepare(out_dir: Path) -> Path:
         probe.unlink()
         claim(out_dir)
     except OSError as error:
-        raise UserError(f"{_shown(out_dir)}: output folder cannot be written ({error.strerror or error})") from None
+        raise UserError(f"{shown(out_dir)}: output folder cannot be written ({error.strerror or error})") from None
     return out_dir
 
 
-def _shown(path: Path) -> str:
+def shown(path: Path) -> str:
     """`path` for a message: one longer than a screen shortened in its middle."""
     text = str(path)
     return text if len(text) <= 200 else f"{text[:90]}...{text[-90:]} ({len(text)} characters)"
@@ -189,6 +190,8 @@ def _arrow_column(values) -> pyarrow.Array:
 
 
 READ_BLOCK = 1 << 20       # bytes of results.csv parsed at a time by read_columns
+MAX_HEADER_BYTES = 1 << 20     # results.csv's header line: 62 columns take under 3 kB
+MAX_RESULTS_BYTES = 1 << 36    # 64 GiB: the 25 million rows a run may have, 62 columns of up to 20 characters
 
 
 def read_columns(path: Path, names: tuple[str, ...] | None = None,
@@ -217,15 +220,19 @@ def _read_table(path: Path, names: tuple[str, ...] | None, max_rows: int | None)
     path = Path(path)
     if path.is_dir():
         path = path / "results.csv"
+    check_input(path, "results file", MAX_RESULTS_BYTES)     # a FIFO or a device is refused, never read
     try:
         with open(path, "rb") as f:
-            header = f.readline().decode().rstrip("\r\n").split(",")
+            line = f.readline(MAX_HEADER_BYTES + 1)
+            if len(line) > MAX_HEADER_BYTES:
+                raise UserError(f"{path}: not a results CSV (its first line is over {MAX_HEADER_BYTES} bytes)")
+            header = line.decode().rstrip("\r\n").split(",")
             if header == [""]:
                 raise UserError(f"{path}: not a results CSV (empty)")
             rows = sum(block.count(b"\n") for block in iter(lambda: f.read(READ_BLOCK), b""))
         bare = [_split_header(column) for column in header]
         if bare[0][0] != "time":
-            raise UserError(f"{path}: the first column must be time [s], got '{header[0]}'")
+            raise UserError(f"{path}: not a results CSV (its first column is not time [s])")
         keep = [column for column, (name, _) in zip(header, bare)
                 if name == "time" or names is None or any(fnmatch.fnmatchcase(name, n) for n in names)]
         every = max(1, -(-rows // max_rows)) if max_rows else 1
@@ -248,10 +255,19 @@ def _read_table(path: Path, names: tuple[str, ...] | None, max_rows: int | None)
     except IsADirectoryError:
         raise UserError(f"{path}: is a folder, not a results file") from None
     except (pyarrow.ArrowInvalid, UnicodeDecodeError) as error:
-        raise UserError(f"{path}: not a results CSV ({' '.join(str(error).split())[:200]})") from None
+        raise UserError(f"{path}: not a results CSV ({_parse_problem(error)})") from None
     if not seen:
         raise UserError(f"{path}: not a results CSV (no rows)")
     return values[:, :filled], dict(_split_header(column) for column in keep)
+
+
+def _parse_problem(error: Exception) -> str:
+    """What Arrow or the decoder found wrong, without the row it quotes (the file may not
+    be the user's: a symlink to another file's text)."""
+    if isinstance(error, UnicodeDecodeError):
+        return "not text"
+    found = re.search(r"Expected \d+ columns?, got \d+", str(error))
+    return found.group(0) if found else "a row that does not parse as numbers"
 
 
 def _numpy_column(array: pyarrow.Array) -> np.ndarray:

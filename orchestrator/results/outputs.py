@@ -10,7 +10,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import UserError
-from .folder import atomic_write
+from .folder import atomic_write, remove_dead_temporaries, shown
 
 PROBE_BYTES = 65536     # written by `writable`: an empty probe fits on a full disk, this does not
 
@@ -24,7 +24,8 @@ def writable(folder: Path, what: str) -> Path:
     """Check, before any work, that `folder` can be created and takes a probe of
     PROBE_BYTES; UserError naming `what` (the option, e.g. '--out x') when it cannot: a
     read-only or full disk, a path under /proc, a name too long. The folders made for the
-    check are removed again (a command refused later leaves none): the writer makes them."""
+    check are removed again (a command refused later leaves none): the writer makes them.
+    In a folder that was there, the temporaries of processes that no longer run go."""
     folder = Path(folder)
     made = [p for p in (folder, *folder.parents) if not p.exists()]
     probe = folder / f".write_test.{os.getpid()}"
@@ -35,9 +36,11 @@ def writable(folder: Path, what: str) -> Path:
             out.flush()
             os.fsync(out.fileno())
     except OSError as error:
-        raise UserError(f"{what}: {folder} cannot be written ({error.strerror or error})") from None
+        raise UserError(f"{what}: {shown(folder)} cannot be written ({error.strerror or error})") from None
     finally:
         _remove(probe, made)
+    if not made:
+        remove_dead_temporaries(folder)          # what a command killed by SIGKILL left there
     return folder
 
 

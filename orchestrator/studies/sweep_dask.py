@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
@@ -23,7 +24,8 @@ FMU_NAMES = tuple(f"{c.fmu}.fmu" for c in fish_system().components)     # what e
 @contextmanager
 def dask_client(scheduler: str | None, workers: int):
     """A Dask client: on the scheduler at `scheduler`, else on a new LocalCluster of
-    `workers` single-threaded worker processes on this machine."""
+    `workers` single-threaded worker processes on this machine, their scratch space in a
+    temporary folder of this process (Dask's own dask-scratch-space outlives a stopped sweep)."""
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
@@ -36,14 +38,18 @@ def dask_client(scheduler: str | None, workers: int):
         finally:
             client.close()
         return
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=40)
-    client = Client(cluster)
-    try:
-        yield client
-    finally:
-        client.close()
-        cluster.close()
+    import dask
+
+    with tempfile.TemporaryDirectory(prefix="robofish_dask_") as scratch, \
+            dask.config.set({"temporary-directory": scratch}):              # removed also after a signal
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=40)
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+            cluster.close()
 
 
 def _option_values(options) -> dict:

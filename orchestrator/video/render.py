@@ -23,7 +23,7 @@ from scipy.signal import detrend
 from ..figures import fishdraw
 from ..figures.animate import frames_of
 from ..errors import UserError
-from ..figures.source import check_drawable, read_summary
+from ..figures.source import check_drawable, read_summary, run_folder
 from ..results.folder import read_results
 from ..results.outputs import writable, write_file
 from . import MAX_PIXELS
@@ -159,7 +159,9 @@ class Scene:
         elif look.scale is not None:
             keep &= _in_view(data["body.x"], data["body.y"], keep, look, self.fish.total_length)
         if keep.sum() < 2:
-            raise UserError(f"{run_dir}: no frames between {start:g} s and the end of the run")
+            span = f"--start {start:g} s" + (f" and --duration {duration:g} s" if duration is not None else "")
+            raise UserError(f"{span}: fewer than 2 frames of {run_dir}'s run ({data['time'][0]:g}-"
+                            f"{data['time'][-1]:g} s) at {look.fps:g} fps")
         self.theta = np.column_stack([data[c][keep] for c in sorted(c for c in data if c.startswith("propulsion.theta_"))])
         self.north, self.east, self.psi = data["body.x"][keep], data["body.y"][keep], data["body.psi"][keep]
         self.times = data["time"][keep]
@@ -275,9 +277,7 @@ def render_video(run_dir: Path, out: Path | None, look: Look, start: float = 0.0
                  duration: float | None = None) -> tuple[Path, dict]:
     """Render `run_dir` to `out` (default RUN_DIR/footage.mp4) and its truth JSON; every
     option and the output's folder are checked before the first frame."""
-    run_dir = Path(run_dir)
-    if not (run_dir / "results.csv").exists():
-        raise UserError(f"{run_dir}: not a run directory (it has no results.csv)")
+    run_dir = run_folder(run_dir)
     check_look(look)
     if not (math.isfinite(start) and start >= 0):
         raise UserError(f"--start must be a finite time >= 0 s, got {start:g}")
