@@ -78,7 +78,7 @@ def test_a_missing_or_corrupt_fmu_is_named(tmp_path):
     done = cli("run", "forward", "--fmu-dir", str(corrupt), "--out", str(tmp_path / "o"))
     assert done.returncode == 2 and "FishCurrent.fmu: not a valid FMU" in done.stderr
     done = cli("run", "forward", "--fmu-dir", str(tmp_path / "none"), "--out", str(tmp_path / "o"))
-    assert done.returncode == 2 and "FMU not found" in done.stderr
+    assert done.returncode == 2 and "--fmu-dir" in done.stderr and "no such folder" in done.stderr
 
 
 def test_an_unwritable_output_folder_is_refused(fmu_dir, tmp_path):

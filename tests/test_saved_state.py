@@ -40,7 +40,7 @@ def test_a_state_that_does_not_fit_the_run_is_refused(fmu_dir, tmp_path):
     (tmp_path / "junk.json").write_text("[1, 2]")
     cases = [(("--resume", str(state), "--set", "propulsion.fin_span=0.12"), "saved from another"),
              (("--resume", str(tmp_path / "junk.json")), "is not a saved state"),
-             (("--resume", str(tmp_path / "none.json")), "cannot read"),
+             (("--resume", str(tmp_path / "none.json")), "no such saved state"),
              (("--save-state", "2.005", str(state)), "not a communication point"),
              (("--save-state", "9", str(state)), "outside the run"),
              (("--save-state", "soon", str(state)), "not a time")]
