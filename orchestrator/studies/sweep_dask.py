@@ -43,7 +43,7 @@ def dask_client(scheduler: str | None, workers: int):
     with tempfile.TemporaryDirectory(prefix="robofish_dask_") as scratch, \
             dask.config.set({"temporary-directory": scratch}):              # removed also after a signal
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=40)
+                               silence_logs=50)  # CRITICAL only: a stopped sweep's workers go as it closes
         client = Client(cluster)
         try:
             yield client

@@ -79,6 +79,7 @@ def designer(lab: Lab) -> Designer:
     """The shared server (GUI cases run one after another, after the pooled ones)."""
     if _DESIGNER.get("lab") is not lab:
         _DESIGNER.update(lab=lab, server=Designer(lab))
+        lab.closers.append(_DESIGNER["server"].stop)
     server = _DESIGNER["server"]
     if server.process.poll() is not None:
         raise RuntimeError("the designer has died")

@@ -5,6 +5,7 @@ a SIGKILL followed by a rerun, and two processes on one folder at once.
 """
 from __future__ import annotations
 
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -14,15 +15,19 @@ from .lab import Lab, Outcome, finish, start
 
 
 def wait_until(o: Outcome, process: subprocess.Popen, moment: tuple, timeout: float) -> bool:
-    """Until the moment ('after', seconds), ('into_imports', seconds after Python's own
-    start, which no command can guard), ('appears', glob under the case folder) or
-    ('claimed', a .lock the process has written its pid into) has come; False when the
-    process ended (or the time ran out) first."""
+    """Until the moment ('after', seconds), ('into_imports', seconds after the command's
+    first line installed its SIGTERM handler: before it Python's own start runs, which
+    no command can guard), ('appears', glob under the case folder) or ('claimed', a
+    .lock the process has written its pid into) has come; False when the process ended
+    (or the time ran out) first."""
     began, (what, value) = time.monotonic(), moment
+    guarded = None                  # when the process was first seen catching SIGTERM
     while time.monotonic() - began < timeout:
         if what == "after" and time.monotonic() - began >= value:
             return True
-        if what == "into_imports" and time.monotonic() - began >= o.lab.python_start_s + value:
+        if what == "into_imports" and guarded is None and _catches(process.pid, signal.SIGTERM):
+            guarded = time.monotonic()
+        if what == "into_imports" and guarded is not None and time.monotonic() - guarded >= value:
             return True
         if what == "appears" and any(True for _ in o.folder.glob(value)):
             return True
@@ -32,6 +37,13 @@ def wait_until(o: Outcome, process: subprocess.Popen, moment: tuple, timeout: fl
             return False
         time.sleep(0.002)
     return False
+
+
+def _catches(pid: int, signum: int) -> bool:
+    """Whether process `pid` has a handler of its own for `signum` (/proc's SigCgt mask)."""
+    status = _text(Path(f"/proc/{pid}/status"))
+    mask = next((line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:")), "0")
+    return bool(int(mask, 16) >> (signum - 1) & 1)
 
 
 def _text(path: Path) -> str:

@@ -71,10 +71,10 @@ class Lab:
         self.fmu = Path(fmu_dir).resolve() if fmu_dir else self.root / "fmus"
         self.given_fmus = fmu_dir is not None
         self.mounted: list[Path] = []
+        self.closers: list = []            # what cleanup stops first: servers shared by cases
         self.can_mount = False
         self.analysis_s = 0.0
         self.refusal_s = 0.0               # analyze-video refusing an argument: its imports, no analysis
-        self.python_start_s = 0.0          # Python's own start before a command's first line (site, .pth files)
         self.places = {"root": str(self.root), "fmu": str(self.fmu), "secret": str(self.root / "secret" / "passwd"),
                        "secret_csv": str(self.root / "secret" / "creds.csv"), "fifo": str(self.root / "fifo"),
                        "state": str(self.root / "state.json"), "clip": str(self.root / "clip.mp4"),
@@ -101,8 +101,10 @@ class Lab:
         self._must(cli + ["run", "forward", "--stop-time", "2", "--no-plots", "--quiet", "--fmu-dir", str(self.fmu),
                           "--out", str(self.root / "base"), "--save-state", "1", self.places["state"]], "a baseline run")
         (self.root / "base" / ".lock").unlink(missing_ok=True)
-        self._must(cli + ["render-video", str(self.root / "base"), "--out", self.places["clip"], "--size", "320x240"],
-                   "a clip")
+        self._must(cli + ["run", "forward", "--stop-time", "30", "--no-plots", "--quiet", "--fmu-dir", str(self.fmu),
+                          "--out", str(self.root / "filmed")], "the run filmed")
+        self._must(cli + ["render-video", str(self.root / "filmed"), "--out", self.places["clip"], "--size",
+                          "320x240"], "a clip (30 s: its analysis takes several times the command's imports)")
         start = time.monotonic()
         self._must(cli + ["analyze-video", self.places["clip"], "--out", str(self.root / "analysis")], "an analysis")
         self.analysis_s = time.monotonic() - start
@@ -112,16 +114,6 @@ class Lab:
         self.refusal_s = time.monotonic() - start
         self._patched_fmus()
         self.can_mount = self._probe_mount()
-        self.python_start_s = self._python_start()
-
-    def _python_start(self) -> float:
-        """The shortest of three starts of a bare Python in the cases' environment [s]."""
-        times = []
-        for _ in range(3):
-            began = time.monotonic()
-            subprocess.run([sys.executable, "-c", "pass"], env=self.env(self.root / "tmp"), check=True)
-            times.append(time.monotonic() - began)
-        return min(times)
 
     def _must(self, argv: list[str], what: str) -> None:
         done = subprocess.run(argv, cwd=self.root, env=self.env(self.root / "tmp"), capture_output=True, text=True)
@@ -165,6 +157,9 @@ class Lab:
             self.mounted.remove(folder)
 
     def cleanup(self) -> None:
+        """Stop what the cases share (the designer), unmount every disk, remove the root."""
+        for close in self.closers:
+            close()
         for folder in list(self.mounted):
             self.unmount(folder)
         shutil.rmtree(self.root, ignore_errors=True)

@@ -49,7 +49,7 @@ def kind4_signals() -> list[Case]:
     int_, term = signal.SIGINT, signal.SIGTERM
     code = {int_: frozenset({130}), term: frozenset({143})}
     plotted = ["run", "forward", "--stop-time", "2", "--quiet", "--out", "{d}/run"]
-    moments = [(f"{s:g} s into the imports", ("into_imports", s), LONG_RUN) for s in (0.02, 0.05, 0.15, 0.3, 0.6)]
+    moments = [(f"{s:g} s into the imports", ("into_imports", s), LONG_RUN) for s in (0, 0.02, 0.1, 0.3, 0.6)]
     moments += [("while the FMUs load", ("appears", "run/.lock"), LONG_RUN), ("while stepping", STEPPING, LONG_RUN),
                 ("while results.csv is written", ("appears", "run/.results.*.tmp.csv"),
                  ["run", "forward", "--stop-time", "900", *RUN]),
@@ -63,8 +63,8 @@ def kind4_signals() -> list[Case]:
         cases += [
             Case(4, f"{name} plot while it draws", ["plot", "{d}/run"], (copy_run(),),
                  driver=signals(("appears", "run/*.png"), (number, 0)), expect=code[number]),
-            Case(4, f"{name} plot 0.3 s after the start", ["plot", "{d}/run"], (copy_run(),),
-                 driver=signals(("after", 0.3), (number, 0)), expect=code[number]),
+            Case(4, f"{name} plot 0.2 s into its imports", ["plot", "{d}/run"], (copy_run(),),
+                 driver=signals(("into_imports", 0.2), (number, 0)), expect=code[number]),
             Case(4, f"{name} animate (gif) while it renders", ["animate", "{d}/run", "--fps", "200"], (copy_run(),),
                  driver=signals(RENDERING, (number, 0)), expect=code[number]),
             Case(4, f"{name} animate (3d mp4) while it renders", ["animate", "{d}/run", "--view", "3d", "--format",
