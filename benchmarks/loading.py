@@ -57,7 +57,7 @@ def once(scenario: str, fmu_dir: Path) -> dict[str, list[float]]:
     fit(Fish(), Gait(), Servo().servo_max_angle)
     totals["gait fit alone (robofish.tail.gait_shape)"] = [time.process_time() - cpu, time.perf_counter() - wall]
     for owner, name, label in ((master, "read_model_description", "model descriptions read"),
-                               (master, "_missing_files", "archives listed (missing files)"),
+                               (master, "missing_files", "archives listed (missing files)"),
                                (master, "unpacked", "FMU cache: hash, unpack"),
                                (FMU2Slave, "__init__", "libraries loaded"),
                                (FMU2Slave, "instantiate", "instantiate (the FMUs' Python imported)"),
