@@ -42,14 +42,14 @@ def run_in_process(system: System, scenario: Scenario, stop_time: float, steps: 
     for conn in system.connections:
         src_inst, _, src_var = conn.source.partition(".")
         dst_inst, _, dst_var = conn.target.partition(".")
-        links[dst_inst].append((dst_var, slaves[src_inst], slaves[src_inst].output_names.index(src_var)))
+        links[dst_inst].append((dst_var, slaves[src_inst], slaves[src_inst].vr_of[src_var]))
     plan = [(slaves[c.name], links[c.name], round(steps[c.name] / base), steps[c.name]) for c in system.components]
     n_ticks = round(stop_time / base)
     start = time.perf_counter()
     for k in range(n_ticks):
         for slave, inputs, ratio, h in plan:
             if k % ratio == 0:
-                for dst, src, index in inputs:
-                    setattr(slave, dst, src.output_values[index])
+                for dst, src, vr in inputs:
+                    setattr(slave, dst, src.table.values[vr])
                 slave.do_step(k * base, h)
     return time.perf_counter() - start

@@ -1,7 +1,6 @@
 """FMU FishBody: the fish's 6-DOF rigid-body dynamics and kinematics (robofish.body)."""
 from __future__ import annotations
 
-import numpy as np
 
 from robofish.body import BODY_LOADS, body_advance
 from robofish.integrators import substeps
@@ -27,7 +26,7 @@ class FishBody(FishFmu):
     def setup(self):
         built = BODY.build(self.settings())
         self.model, self.state = built.model, built.state       # the state advanced in place by body_advance
-        self.outputs = np.empty(len(self.output_names))
+        self.outputs = self.output_array()      # written in place by the kernel
         self.inputs, self.loads = self.record_of(INPUTS, BODY_LOADS)       # the inputs, and by name
         self.publish(body_outputs(self.state, self.values(CURRENT_INPUTS)))
 
@@ -35,4 +34,4 @@ class FishBody(FishFmu):
         self.fill(INPUTS, self.inputs)
         body_advance(self.state, self.loads, step_size, substeps(step_size, self.max_substep), self.model.constants,
                      self.outputs)
-        self.publish(self.outputs.tolist())
+        self.publish(self.outputs)

@@ -1,7 +1,6 @@
 """FMU FishPropulsion: servos, 4-link tail and caudal-fin thrust (robofish.propulsor)."""
 from __future__ import annotations
 
-import numpy as np
 
 from robofish.integrators import substeps
 from robofish.propulsor import PROPULSION_COMMANDS, propulsion_advance
@@ -31,7 +30,7 @@ class FishPropulsion(FishFmu):
     def setup(self):
         self.model = PROPULSION.build(self.settings())
         self.state = self.model.initial_state()      # advanced in place by propulsion_advance
-        self.outputs = np.empty(len(self.output_names))
+        self.outputs = self.output_array()      # written in place by the kernel
         self.inputs, self.commands = self.record_of(INPUTS, PROPULSION_COMMANDS)     # the inputs, and by name
         self.previous_nu_r, self.previous_step = self.values(RELATIVE), 0.0
         self.publish(propulsion_outputs(self.model, self.state, self.values(RELATIVE), self.frequency))
@@ -43,4 +42,4 @@ class FishPropulsion(FishFmu):
                            substeps(step_size, self.max_substep), self.model.shape.scale_for(self.undulation_angle),
                            self.model.constants, self.outputs)
         self.previous_nu_r, self.previous_step = self.inputs[-len(RELATIVE):].copy(), step_size
-        self.publish(self.outputs.tolist())
+        self.publish(self.outputs)

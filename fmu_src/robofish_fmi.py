@@ -4,7 +4,8 @@ An FMU class names its spec (robofish_interface: its variables, records, step an
 and registers exactly its variables, with their units and ranges in the model
 description; it builds its model from the variables' values in `setup` (called at
 exitInitializationMode) and advances it in `advance`. A sampled component's FMU
-(`SampledFmu`) is its spec alone.
+(`SampledFmu`) is its spec alone. The Real variables live in one table, each an
+attribute by name (robofish_reals), which the FMI guard reads and writes in C.
 
 Errors (FMI status semantics; the FMI guard, fmu_src/guard, turns the worst status
 logged during a call into the call's status): nothing a host or a user can cause raises
@@ -29,8 +30,7 @@ from __future__ import annotations
 
 import functools
 import math
-import operator
-from typing import Any, Callable, Iterable
+from typing import Any, Iterable
 
 import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
@@ -39,6 +39,7 @@ from pythonfmu.enums import Fmi2Status
 
 from robofish.kernels import record_view
 from robofish_interface import Component, Variable
+from robofish_reals import RealTable, Slot
 
 VERSION = "0.1.0"
 
@@ -60,31 +61,37 @@ class FishFmu(Fmi2Slave):
 
     # --- registration -------------------------------------------------------------
     def declare(self, variables: Iterable[Variable]) -> None:
-        """Register `variables` in their order (value references follow it): parameters and
-        inputs as attributes holding their start values, outputs served from one list."""
+        """Register `variables` in their order (value references follow it), each Real one an
+        element of the RealTable `table` (robofish_reals: its attribute a Slot, the values
+        served by the guard in C where it can), the others attributes holding their start
+        values; the table given to the guard if it offers its handshake now."""
         self.declared = tuple(variables)
-        outputs = [v for v in self.declared if v.causality == "output"]
-        self.output_names = tuple(v.name for v in outputs)
-        self.output_values = [0.0] * len(outputs)   # the outputs, in this order (`publish`)
-        for var in self.declared:
+        if self.vars:
+            raise TypeError(f"{type(self).__name__}: declare registers every variable, from value reference 0")
+        self.table = RealTable([v.causality if v.type == "Real" else "other" for v in self.declared])
+        for vr, var in enumerate(self.declared):
+            if var.type == "Real":
+                _install_slot(type(self), var.name, vr)
             if var.causality == "output":
-                i = self.output_names.index(var.name)
                 self.register_variable(_scalar(var, causality=Fmi2Causality.output,
-                                               getter=lambda i=i: self.output_values[i]))
+                                               getter=functools.partial(_slot_value, self.table.values, vr)))
                 continue
             setattr(self, var.name, var.start if var.type == "String" else TYPES[var.type][1](var.start))
             fixed = {"variability": Fmi2Variability.fixed} if var.causality == "parameter" else {}
             self.register_variable(_scalar(var, causality=Fmi2Causality[var.causality], **fixed))
+        self.output_names = tuple(v.name for v in self.declared if v.causality == "output")
+        self.output_slots = _slots([vr for vr, v in enumerate(self.declared) if v.causality == "output"])
         self.input_names = tuple(v.name for v in self.declared if v.causality == "input")
-        self.ranged_inputs = tuple(v for v in self.declared if v.causality == "input"
-                                   and (v.min is not None or v.max is not None))
-        self.real_names = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
-        self.output_key = [vr for vr, var in self.vars.items() if var.causality == Fmi2Causality.output]
-        self.set_key: list[int] | None = None         # the last set_real's value references, their names
-        self.set_names: tuple[str, ...] = ()
+        self.input_checks = tuple((vr, *var.closed_range(), var) for vr, var in enumerate(self.declared)
+                                  if var.causality == "input" and (var.min is not None or var.max is not None))
+        self.vr_of = {var.name: vr for vr, var in enumerate(self.declared)}
+        self.slots_of: dict[tuple[str, ...], np.ndarray | slice] = {}     # `slots`, by names
+        self.set_key: list[int] | None = None         # the last set_real's value references, their slots
+        self.set_slots: np.ndarray | slice = slice(0, 0)
         self.set_initialised = False                  # and whether the FMU was initialised then
-        self.get_key: list[int] | None = None         # the last get_real's value references, its reader
-        self.get_reader: Callable[[], list[float]] = list
+        self.get_key: list[int] | None = None         # the last get_real's value references, their slots
+        self.get_slots: np.ndarray | slice = slice(0, 0)
+        self.table.claim(self.resources)
 
     def settings(self) -> dict[str, Any]:
         """The current values of the parameters and inputs by name (what the spec's `build`
@@ -92,8 +99,15 @@ class FishFmu(Fmi2Slave):
         return {v.name: getattr(self, v.name) for v in self.declared if v.causality != "output"}
 
     def values(self, names: tuple[str, ...]) -> np.ndarray:
-        """The current values of the variables `names` (a tuple) as an array."""
-        return np.array(_fetcher(names)(self), dtype=float)
+        """The current values of the Real variables `names` (a tuple) as a new array."""
+        return self.table.values[self.slots(names)].copy()
+
+    def slots(self, names: tuple[str, ...]) -> np.ndarray | slice:
+        """Where the Real variables `names` (a tuple) are in `table.values` (`_slots`)."""
+        found = self.slots_of.get(names)
+        if found is None:
+            found = self.slots_of[names] = _slots([self.vr_of[name] for name in names])
+        return found
 
     def record_of(self, names: tuple[str, ...], dtype: np.dtype) -> tuple[np.ndarray, np.recarray]:
         """(an array for the variables `names`, the same memory viewed as one record of
@@ -104,44 +118,42 @@ class FishFmu(Fmi2Slave):
         return values, record
 
     def fill(self, names: tuple[str, ...], out: np.ndarray) -> None:
-        """The current values of the variables `names` into the array `out`."""
-        out[:] = _fetcher(names)(self)
+        """The current values of the Real variables `names` into the array `out`."""
+        out[:] = self.table.values[self.slots(names)]
 
-    def publish(self, values: list[float]) -> None:
-        """Set every output, in the order of `declare`, as the list `output_values` (the
-        outputs are no attributes: one list is what get_real serves); FloatingPointError
-        naming the first output that is not finite (the outputs are set all the same, for
-        the host to see)."""
-        self.output_values = values if type(values) is list else list(values)
-        if not math.isfinite(sum(values)):      # a NaN or an infinity makes the sum so (an overflow too)
-            name = next((n for n, v in zip(self.output_names, values) if not math.isfinite(v)), None)
+    def output_array(self) -> np.ndarray:
+        """An array of the outputs in their order, for a model to write into and `publish`:
+        the table's own elements (no copy to publish) where they follow one another."""
+        return self.table.values[self.output_slots]
+
+    def publish(self, values: list[float] | np.ndarray) -> None:
+        """Set every output, in the order of `declare`, from `values` (a list, or an array
+        such as `output_array`); FloatingPointError naming the first output that is not
+        finite (the outputs are set all the same, for the host to see)."""
+        self.table.values[self.output_slots] = values
+        listed = values.tolist() if isinstance(values, np.ndarray) else values
+        if not math.isfinite(sum(listed)):      # a NaN or an infinity makes the sum so (an overflow too)
+            name = next((n for n, v in zip(self.output_names, listed) if not math.isfinite(v)), None)
             if name is not None:
                 raise FloatingPointError(f"output {name} is not finite")
 
-    # --- fast variable access (pythonfmu's loops cost about 1 us a variable) --------------
+    # --- variable access in Python (where the guard does not serve it in C) --------------
     # A host asks for the same value references every step: the last call's list is kept
-    # and compared, and the outputs in their own order are one list copy.
+    # and compared, with where its values are in the table.
     def get_real(self, vrs: list[int]) -> list[float]:
         if vrs != self.get_key:
             if self._refused("fmi2GetReal", vrs, Real):
                 return [math.nan] * len(vrs)
-            self.get_key, self.get_reader = list(vrs), self._reader(vrs)
-        return self.get_reader()
+            self.get_key, self.get_slots = list(vrs), _slots(vrs)
+        return self.table.values[self.get_slots].tolist()
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         if vrs != self.set_key or self.set_initialised is not self.initialised:
             if self._refused("fmi2SetReal", vrs, Real, values):
                 return
-            self.set_key, self.set_names = list(vrs), tuple(self.real_names[vr] for vr in vrs)
+            self.set_key, self.set_slots = list(vrs), _slots(vrs)
             self.set_initialised = self.initialised
-        self.__dict__.update(zip(self.set_names, values))
-
-    def _reader(self, vrs: list[int]) -> Callable[[], list[float]]:
-        """A function returning the values of the Real variables `vrs` as a list."""
-        if vrs == self.output_key:
-            return lambda: self.output_values.copy()
-        getters = [self.vars[vr].getter for vr in vrs]
-        return lambda: [get() for get in getters]
+        self.table.values[self.set_slots] = values
 
     # pythonfmu's getters and setters of the other types, checked the same way
     def get_integer(self, vrs: list[int]) -> list[int]:
@@ -196,11 +208,11 @@ class FishFmu(Fmi2Slave):
 
     def check_inputs(self) -> None:
         """ValueError for the first input outside its range (the commands: frequency,
-        undulation angle, the pectoral fins' incidences)."""
-        for var in self.ranged_inputs:
-            problem = var.refusal(getattr(self, var.name))
-            if problem:
-                raise ValueError(problem)
+        undulation angle, the pectoral fins' incidences; Variable.closed_range)."""
+        values = self.table.values
+        for vr, lo, hi, var in self.input_checks:
+            if not lo <= values[vr] <= hi:
+                raise ValueError(var.refusal(getattr(self, var.name)))
 
     # --- lifecycle ----------------------------------------------------------------
     def exit_initialization_mode(self) -> None:
@@ -234,7 +246,7 @@ class FishFmu(Fmi2Slave):
 
     def _get_fmu_state(self) -> dict[str, Any]:
         snapshot = super()._get_fmu_state()
-        model = {"output_values": list(self.output_values)}
+        model = {"output_values": self.table.values[self.output_slots].tolist()}
         if self.initialised:
             model.update({_key(path): _snapshot(_attribute(self, path)) for path in self.STATE})
         snapshot[MODEL_STATE] = model
@@ -248,7 +260,7 @@ class FishFmu(Fmi2Slave):
             self.setup()
             self.initialised = True
         if "output_values" in model:
-            self.output_values = list(model["output_values"])
+            self.table.values[self.output_slots] = model["output_values"]
         for path in self.STATE if len(model) > 1 else ():
             _assign(self, path, _restored(model[_key(path)], _attribute(self, path)))
 
@@ -344,9 +356,25 @@ def _restored(value: Any, current: Any) -> Any:
     return value
 
 
-@functools.lru_cache(maxsize=None)
-def _fetcher(names: tuple[str, ...]) -> Callable[[Any], tuple]:
-    """A function of an object that fetches the attributes `names` as a tuple, in one call."""
-    if len(names) <= 1:
-        return (lambda obj: (getattr(obj, names[0]),)) if names else (lambda obj: ())
-    return operator.attrgetter(*names)
+def _slots(vrs: list[int]) -> np.ndarray | slice:
+    """An index of `table.values` for the value references `vrs`: a slice when they follow
+    one another (a view, and the cheapest copy), else an index array."""
+    if vrs and vrs == list(range(vrs[0], vrs[0] + len(vrs))):
+        return slice(vrs[0], vrs[0] + len(vrs))
+    return np.array(vrs, dtype=np.intp)
+
+
+def _slot_value(values: np.ndarray, vr: int) -> float:
+    """pythonfmu's getter of an output: its element of `values` as a Python float."""
+    return float(values[vr])
+
+
+def _install_slot(cls: type, name: str, vr: int) -> None:
+    """Make the attribute `name` of the FMU class `cls` the Slot of value reference `vr`
+    (once per class); TypeError if the name is taken by something else of the class."""
+    present = getattr(cls, name, None)
+    if isinstance(present, Slot) and present.vr == vr:
+        return
+    if present is not None:
+        raise TypeError(f"{cls.__name__}: variable {name} would hide the attribute {cls.__name__}.{name}")
+    setattr(cls, name, Slot(vr))

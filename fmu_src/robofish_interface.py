@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from dataclasses import dataclass
 from collections.abc import Callable
 from typing import Any
@@ -53,6 +54,15 @@ class Variable:
         None inside (the one wording of every range check: robofish.parameters)."""
         wanted = out_of_range(float(value), self.min, self.max, self.min_open, self.max_open, self.unit)
         return None if wanted is None else f"{self.causality} {self.name} must be {wanted}, got {value!r}"
+
+    def closed_range(self) -> tuple[float, float]:
+        """(lo, hi) such that lo <= value <= hi exactly when `refusal(value)` is None, for
+        a float: an open bound moved to the next float inside, a missing one at the
+        largest finite float (so that infinities and NaN fall outside, as they do there)."""
+        lo = -sys.float_info.max if self.min is None else float(self.min)
+        hi = sys.float_info.max if self.max is None else float(self.max)
+        return (math.nextafter(lo, math.inf) if self.min_open else lo,
+                math.nextafter(hi, -math.inf) if self.max_open else hi)
 
 
 @dataclass(frozen=True)

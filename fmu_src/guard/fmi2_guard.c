@@ -19,6 +19,11 @@
  * - after fmi2Error only getters, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance are
  *   accepted; after fmi2Fatal only fmi2FreeInstance, which then leaves pythonfmu's
  *   instance alone (freeing it again would crash the host);
+ * - Real values without Python: the FMU's Python object keeps its Real variables in one
+ *   array (fmu_src/robofish_reals.py) whose address it gives the guard while pythonfmu
+ *   makes it; fmi2GetReal of Real variables and fmi2SetReal of inputs (of parameters
+ *   before initialisation) then copy values in C, and only the rest (a message to give,
+ *   another type) goes through pythonfmu: a step costs one Python call, not three;
  * - FMU states carry the state-machine phase they were taken in, serialized as one
  *   leading byte before pythonfmu's bytes;
  * - pythonfmu's slips in memory (pythonfmu 0.7.0, PySlaveInstance.cpp) are made good:
@@ -80,8 +85,20 @@ enum { INSTANTIATED = 1, INITIALIZING = 2, STEPPING = 4, TERMINATED = 8, FAILED 
 #define ALIVE (INSTANTIATED | INITIALIZING | STEPPING | TERMINATED | FAILED)
 #define SETTABLE (INSTANTIATED | INITIALIZING | STEPPING)
 
+/* An instance's Real values, shared with its Python object (fmu_src/robofish_reals.py):
+ * one element per value reference, and its kind (REAL_* below). Given by the Python side
+ * while pythonfmu makes the object (`take_reals`); count 0 when it did not. */
+typedef struct {
+    double *values;
+    const unsigned char *kinds;
+    unsigned long long count;
+} Reals;
+enum { REAL_OTHER = 0, REAL_PARAMETER = 1, REAL_INPUT = 2, REAL_OUTPUT = 3 };
+#define REALS_KEY "_robofish_reals_v1_" GUARD_MODULE     /* robofish_reals.handshake_key */
+
 typedef struct {
     void *inner;                       /* pythonfmu's component */
+    Reals reals;                       /* its Real values, where the Python side gave them */
     int phase;
     int worst;                         /* worst status logged during the current call */
     int logging;                       /* the host turned debug logging on */
@@ -138,6 +155,13 @@ static struct {
     int (*gil_ensure)(void);
     void (*gil_release)(int);
     PyObject *(*sys_object)(const char *);
+    int (*set_sys_object)(const char *, PyObject *);
+    long (*tuple_size)(PyObject *);
+    PyObject *(*tuple_item)(PyObject *, long);
+    void *(*address)(PyObject *);
+    unsigned long long (*unsigned_number)(PyObject *);
+    PyObject *(*error)(void);
+    void (*clear_error)(void);
     PyObject *(*modules)(void);
     PyObject *(*dict_item)(PyObject *, const char *);
     int (*set_dict_item)(PyObject *, const char *, PyObject *);
@@ -221,6 +245,13 @@ static void load_inner(void)
     PY(gil_ensure, "PyGILState_Ensure");
     PY(gil_release, "PyGILState_Release");
     PY(sys_object, "PySys_GetObject");
+    PY(set_sys_object, "PySys_SetObject");
+    PY(tuple_size, "PyTuple_Size");
+    PY(tuple_item, "PyTuple_GetItem");
+    PY(address, "PyLong_AsVoidPtr");
+    PY(unsigned_number, "PyLong_AsUnsignedLongLong");
+    PY(error, "PyErr_Occurred");
+    PY(clear_error, "PyErr_Clear");
     PY(modules, "PyImport_GetModuleDict");
     PY(dict_item, "PyDict_GetItemString");
     PY(set_dict_item, "PyDict_SetItemString");
@@ -272,6 +303,67 @@ static void repair_instantiation(const char *folder)
     if (entry)
         py.decref(entry);
     py.gil_release(gil);
+}
+
+/* Around pythonfmu's making of an instance's Python object (fmi2Instantiate, fmi2Reset),
+ * under `making` (one instance of this FMU made at a time, so that an answer is its
+ * own): before (`asking`), the offer to take its Real values, True under REALS_KEY in
+ * sys; after, the Python side's answer there, (values address, kinds address, count),
+ * taken into g->reals (count 0 without one), and the key removed. */
+static pthread_mutex_t making = PTHREAD_MUTEX_INITIALIZER;
+
+static void take_reals(Guard *g, int asking)
+{
+    g->reals.count = 0;
+    if (!py.is_initialized())
+        return;
+    int gil = py.gil_ensure();
+    if (asking) {
+        PyObject *yes = py.boolean(1);
+        py.set_sys_object(REALS_KEY, yes);
+        py.decref(yes);
+    } else {
+        PyObject *answer = py.sys_object(REALS_KEY);
+        if (answer && py.tuple_size(answer) == 3) {
+            Reals given = {py.address(py.tuple_item(answer, 0)), py.address(py.tuple_item(answer, 1)),
+                           py.unsigned_number(py.tuple_item(answer, 2))};
+            if (!py.error() && given.values && given.kinds)
+                g->reals = given;
+        }
+        py.clear_error();
+        py.set_sys_object(REALS_KEY, NULL);
+        py.clear_error();
+    }
+    py.gil_release(gil);
+}
+
+/* 1 if the guard serves fmi2SetReal of `vr` itself: the Python side gave the values, and
+ * each is an input, or a parameter before initialisation (else the Python way, which
+ * accepts or refuses as before). */
+static int sets_itself(const Guard *g, const fmi2ValueReference vr[], size_t n)
+{
+    if (!g->reals.count || (n && !vr))
+        return 0;
+    int before_init = (g->phase & (INSTANTIATED | INITIALIZING)) != 0;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= g->reals.count)
+            return 0;
+        int kind = g->reals.kinds[vr[i]];
+        if (kind != REAL_INPUT && !(kind == REAL_PARAMETER && before_init))
+            return 0;
+    }
+    return 1;
+}
+
+/* 1 if the guard serves fmi2GetReal of `vr` itself: every one a Real variable. */
+static int gets_itself(const Guard *g, const fmi2ValueReference vr[], size_t n)
+{
+    if (!g->reals.count || (n && !vr))
+        return 0;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= g->reals.count || g->reals.kinds[vr[i]] == REAL_OTHER)
+            return 0;
+    return 1;
 }
 
 /* The folder pythonfmu makes of the resource URI: the first "file://" removed, every
@@ -445,7 +537,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         problem = "no fmuResourceLocation";
     if (!problem) {
         char folder[4096];
+        pthread_mutex_lock(&making);
+        take_reals(g, 1);
         g->inner = inner.instantiate(g->name, type, guid, resources, &g->mine, visible, fmi2True);
+        take_reals(g, 0);
+        pthread_mutex_unlock(&making);
         repair_instantiation(resource_folder(resources, folder, sizeof folder));
         if (!g->inner)
             problem = "pythonfmu could not instantiate the model (see the messages above)";
@@ -516,24 +612,56 @@ EXPORT fmi2Status fmi2Terminate(fmi2Component c)
 
 EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
-    CALL(ALIVE, "fmi2Reset", INSTANTIATED, inner.reset(g->inner));
+    Guard *g = c;
+    if (!begin(g, ALIVE, "fmi2Reset"))
+        return fmi2Error;
+    pthread_mutex_lock(&making);             /* pythonfmu makes a new Python object */
+    take_reals(g, 1);
+    fmi2Status status = inner.reset(g->inner);
+    take_reals(g, 0);
+    pthread_mutex_unlock(&making);
+    return settle(g, status, INSTANTIATED);
 }
 
 /* Getters (allowed in every live phase) and setters (before termination); the Python
- * side checks the variables' types and causalities. */
+ * side checks the variables' types and causalities. Real values the Python side shares
+ * (Reals) are copied here where that is all the Python way would do (sets_itself,
+ * gets_itself): no message, fmi2OK. */
 #define ACCESS(function, field, type, phases)                                                                \
     EXPORT fmi2Status function(fmi2Component c, const fmi2ValueReference vr[], size_t n, type value[])       \
     {                                                                                                        \
         CALL(phases, #function, 0, inner.field(g->inner, vr, n, value));                                     \
     }
-ACCESS(fmi2GetReal, get_real, fmi2Real, ALIVE)
 ACCESS(fmi2GetInteger, get_integer, fmi2Integer, ALIVE)
 ACCESS(fmi2GetBoolean, get_boolean, fmi2Boolean, ALIVE)
 ACCESS(fmi2GetString, get_string, fmi2String, ALIVE)
-ACCESS(fmi2SetReal, set_real, const fmi2Real, SETTABLE)
 ACCESS(fmi2SetInteger, set_integer, const fmi2Integer, SETTABLE)
 ACCESS(fmi2SetBoolean, set_boolean, const fmi2Boolean, SETTABLE)
 ACCESS(fmi2SetString, set_string, const fmi2String, SETTABLE)
+
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[])
+{
+    Guard *g = c;
+    if (!begin(g, ALIVE, "fmi2GetReal"))
+        return fmi2Error;
+    if ((n && !value) || !gets_itself(g, vr, n))
+        return settle(g, inner.get_real(g->inner, vr, n, value), 0);
+    for (size_t i = 0; i < n; i++)
+        value[i] = g->reals.values[vr[i]];
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[])
+{
+    Guard *g = c;
+    if (!begin(g, SETTABLE, "fmi2SetReal"))
+        return fmi2Error;
+    if ((n && !value) || !sets_itself(g, vr, n))
+        return settle(g, inner.set_real(g->inner, vr, n, value), 0);
+    for (size_t i = 0; i < n; i++)
+        g->reals.values[vr[i]] = value[i];
+    return fmi2OK;
+}
 
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior_state)
 {

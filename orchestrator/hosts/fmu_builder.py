@@ -201,8 +201,9 @@ def _write_container(out_dir: Path, standalone: bool = False) -> None:
     shutil.rmtree(out_dir / CONTAINER_NAME.replace(".fmu", ".dir"), ignore_errors=True)
 
 
-ADAPTERS = ("robofish_fmi", "robofish_interface")      # the FMUs' modules beside the physics package
-IMPORTS = re.compile(r"^(\s*)(from|import) (robofish_fmi|robofish_interface|robofish_user_law|robofish)\b", re.MULTILINE)
+ADAPTERS = ("robofish_fmi", "robofish_interface", "robofish_reals")      # the FMUs' modules beside the physics package
+IMPORTS = re.compile(r"^(\s*)(from|import) (robofish_fmi|robofish_interface|robofish_reals|robofish_user_law|robofish)\b",
+                     re.MULTILINE)
 USER_SCRIPT = "user_controller.py"       # the FMU script around a user's controller class
 USER_MODULE = "robofish_user_law"        # the name it imports the class's module by
 
