@@ -303,7 +303,7 @@ def test_ecos_runs_the_standalone_ssp_without_python(standalone_dir, fmu_dir, tm
     (binaries / "ecos").chmod(0o755)
     done = run_hidden([str(binaries / "ecos"), "simulate", "--path", "fish.ssp", "--stepSize", str(step),
                        "--stopTime", "2", "--parameterSet", "default", "-l", "err"], tmp_path,
-                      env={"LD_LIBRARY_PATH": str(binaries), "HOME": str(tmp_path)})
+                      env={"LD_LIBRARY_PATH": str(binaries), "HOME": str(tmp_path), "TMPDIR": str(tmp_path)})
     assert done.returncode == 0, done.stderr + done.stdout
     table = pd.read_csv(tmp_path / "fish.csv", skipinitialspace=True)
     table.columns = [c.split("[")[0].replace("::", ".", 1) for c in table.columns]
