@@ -86,6 +86,8 @@ class FishFmu(Fmi2Slave):
                                   if var.causality == "input" and (var.min is not None or var.max is not None))
         self.vr_of = {var.name: vr for vr, var in enumerate(self.declared)}
         self.slots_of: dict[tuple[str, ...], np.ndarray | slice] = {}     # `slots`, by names
+        self.last_names: tuple[str, ...] | None = None
+        self.last_slots: np.ndarray | slice = slice(0, 0)
         self.set_key: list[int] | None = None         # the last set_real's value references, their slots
         self.set_slots: np.ndarray | slice = slice(0, 0)
         self.set_initialised = False                  # and whether the FMU was initialised then
@@ -103,11 +105,15 @@ class FishFmu(Fmi2Slave):
         return self.table.values[self.slots(names)].copy()
 
     def slots(self, names: tuple[str, ...]) -> np.ndarray | slice:
-        """Where the Real variables `names` (a tuple) are in `table.values` (`_slots`)."""
-        found = self.slots_of.get(names)
-        if found is None:
-            found = self.slots_of[names] = _slots([self.vr_of[name] for name in names])
-        return found
+        """Where the Real variables `names` (a tuple) are in `table.values` (`_slots`); the
+        last tuple asked for is known by identity (a step asks for the same one each time,
+        and hashing a tuple of names costs more than the copy)."""
+        if names is not self.last_names:
+            found = self.slots_of.get(names)
+            if found is None:
+                found = self.slots_of[names] = _slots([self.vr_of[name] for name in names])
+            self.last_names, self.last_slots = names, found
+        return self.last_slots
 
     def record_of(self, names: tuple[str, ...], dtype: np.dtype) -> tuple[np.ndarray, np.recarray]:
         """(an array for the variables `names`, the same memory viewed as one record of
