@@ -51,6 +51,18 @@ def test_a_drawing_process_never_asked_is_ended_and_reaped():
     assert not drawing.process.is_alive() and drawing.process.exitcode is not None
 
 
+def test_a_drawing_process_never_asked_ends_on_its_own_when_the_run_closes_the_pipe():
+    """Its end of input is the run's closing the pipe, with no signal: a drawing process
+    that kept its copy of the run's end waited in recv for ever, and a run whose stop it
+    had not heard (a KeyboardInterrupt swallowed while it imported) waited with it."""
+    drawing = FiguresAhead()
+    drawing.connection.close()
+    drawing.process.join(timeout=60.0)
+    ended = not drawing.process.is_alive()
+    drawing.close()
+    assert ended and drawing.process.exitcode == 0
+
+
 def test_the_drawing_process_dies_with_its_run(tmp_path):
     """A run killed (SIGKILL) leaves no process drawing into its folder."""
     code = ("from orchestrator.figures.ahead import FiguresAhead; import time; "

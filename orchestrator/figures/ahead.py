@@ -6,11 +6,13 @@ their paths or the error. Not given one (a refused, failed or stopped run), it i
 unheard. Why: the imports were the first half second of the figures' wait.
 
 It starts with SIGINT and SIGTERM blocked and installs its own handler before it takes
-them again: the first stops it silently at any point, once the figures its workers are
-drawing are written (they ignore both: a worker stopped inside a figure would leave its
-temporary PNG). The run's process sends it SIGTERM when the run is stopped while the
-figures are drawn. It is killed when the run's process ends (workers.die_with_parent);
-the run's process reaps it (`close`)."""
+them again: the first stops it silently at any point, at once before it draws, else
+once the figures its workers are drawing are written (they ignore both: a worker
+stopped inside a figure would leave its temporary PNG). The run's process sends it
+SIGTERM when the run is stopped while the figures are drawn, and kills it if it has not
+ended STOP_WAIT_S later. It is killed when the run's process ends
+(workers.die_with_parent); the run's process reaps it (`close`). It closes its copy of
+the run's end of the pipe, so that the run's closing it is an end of input here."""
 from __future__ import annotations
 
 import gc
@@ -26,17 +28,26 @@ SIGNALS = {signal.SIGINT, signal.SIGTERM}
 STOP_WAIT_S = 60.0      # [s] for the figures being drawn to end after a stop (a loaded machine: seconds)
 
 
+_drawing = False        # the drawing process has been given its run folder
+
+
 def _stop(signum, frame) -> None:
-    """The drawing process's first SIGINT or SIGTERM: stop (KeyboardInterrupt), deaf to
-    the next ones while the figures being drawn end."""
+    """The drawing process's first SIGINT or SIGTERM: before it draws, its end at once
+    (no file of its own to leave; a KeyboardInterrupt raised inside an import could be
+    swallowed by a finalizer); while it draws, a KeyboardInterrupt, deaf to the next
+    ones while the figures being drawn end."""
+    if not _drawing:
+        os._exit(0)
     for other in SIGNALS:
         signal.signal(other, signal.SIG_IGN)
     raise KeyboardInterrupt
 
 
-def _serve(connection, progress: bool, parent: int) -> None:
+def _serve(connection, progress: bool, parent: int, runs_end) -> None:
     """The drawing process: imports, then one run folder's figures (or none); a stop
     ends it silently, once the figures being drawn are written (workers.run_jobs)."""
+    global _drawing
+    runs_end.close()                             # else the run's close of it never ends recv here
     for signum in SIGNALS:
         signal.signal(signum, _stop)
     try:
@@ -48,6 +59,7 @@ def _serve(connection, progress: bool, parent: int) -> None:
             run_dir = connection.recv()
         except EOFError:                         # the run ended without figures
             return
+        _drawing = True
         try:
             answer = (True, all_figures(Path(run_dir), progress))
         except Exception as error:               # a UserError for a damaged folder, a full disk: the run's to tell
@@ -64,7 +76,8 @@ class FiguresAhead:
     def __init__(self, progress: bool = False) -> None:
         context = multiprocessing.get_context("fork")
         self.connection, theirs = context.Pipe()
-        self.process = context.Process(target=_serve, args=(theirs, progress, os.getpid()), name="figures")
+        self.process = context.Process(target=_serve, args=(theirs, progress, os.getpid(), self.connection),
+                                       name="figures")
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         try:
             self.process.start()
@@ -81,8 +94,7 @@ class FiguresAhead:
         try:
             drawn, value = self.connection.recv()
         except BaseException:                       # a stop: the figures being drawn end, no other starts
-            self.process.terminate()
-            self.process.join(timeout=STOP_WAIT_S)
+            self._end()
             raise
         if not drawn:
             raise value
@@ -95,7 +107,15 @@ class FiguresAhead:
         if self.asked:
             self.process.join(timeout=STOP_WAIT_S)
         if self.process.is_alive():
-            self.process.terminate()
+            self._end()
+
+    def _end(self) -> None:
+        """Stop the process (SIGTERM), kill it if it has not ended STOP_WAIT_S later, and
+        reap it: a run never waits for its drawing process for ever."""
+        self.process.terminate()
+        self.process.join(timeout=STOP_WAIT_S)
+        if self.process.is_alive():
+            self.process.kill()
             self.process.join()
 
     def __enter__(self) -> FiguresAhead:
