@@ -38,6 +38,7 @@ SNAME = {"x": "north x", "y": "east y", "z": "depth z", "phi": "roll phi", "thet
 def _save(fig, path: Path) -> Path:
     """Write the figure to `path` whole or not at all (outputs.write_file)."""
     fig.tight_layout()
+    fig.set_layout_engine(None)     # tight_layout leaves a placeholder engine, for which savefig lays out twice
     try:
         write_file(path, lambda tmp: fig.savefig(tmp, dpi=100, format=path.suffix.lstrip(".")))
     finally:
