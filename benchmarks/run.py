@@ -394,9 +394,10 @@ the co-simulation's stepping time over the same FMU classes stepped in process w
 of {REPEATS} such pairs: the FMI overhead. *trajectory at 100 Hz* is the trajectory at the other
 scenarios' steps (body and propulsion 0.01 s with 5 ms body sub-steps, controller 0.02 s) instead of
 its scenario's (controller and body 0.05 s in two sub-steps, propulsion 0.1 s). With the physics
-compiled, the FMI calls themselves are a large share of a step: pythonfmu's C++ layer acquires the
-GIL, builds Python lists of the value references and values and calls a method by name, 2-3 us a call
-on this machine, three calls an FMU step. At 100 Hz, where the straight tail's step costs almost
+compiled, the FMI calls were a large share of a step: pythonfmu's C++ layer acquires the GIL, builds
+Python lists of the value references and values and calls a method by name, 2-5 us a call on this
+machine, three calls an FMU step; the guard now serves fmi2SetReal and fmi2GetReal in C (0.5 us a
+call), so a step enters Python once, in fmi2DoStep. At 100 Hz, where the straight tail's step costs almost
 nothing, the co-simulation takes
 {_by_name(results)['trajectory at 100 Hz']['cosim_over_in_process']:.2f} times the loop without FMI.
 
@@ -430,6 +431,7 @@ The trajectory with the physics kernels (robofish.kernels) compiled ahead of tim
 | *session 4; every pair below is old and new code run alternately in one slow hour (trajectory of 54 000 doSteps, simulation time)* | | |
 | the loop's fmi2SetReal/DoStep/GetReal through cffi instead of ctypes, fmi2GetReal writing straight into the signal vector | a set of 21 values 5.4 us; 2.9-3.2 s | 3.8 us; 2.9-3.0 s |
 | the controller as one compiled step over a state vector and a ring buffer of yaw samples (was: a deque, a record, two compiled calls) | controller 1.24-1.31 s | 0.73-0.82 s |
+| fmi2SetReal of inputs and fmi2GetReal served by the guard in C from the FMU's value table (robofish_reals); a step enters Python once | set 3.7-7.0 us, get 2.5-4.8 us a call | 0.45-0.53 us |
 | the compiled steps write into the FMU's own arrays and advance its state in place: a numba.pycc function returning an array costs about 3 us to box it, a tuple of two 5.8 us, against 0.7 us for five arguments in | 2.89-2.94 s | 2.02-2.13 s |
 | FMU outputs kept as one list, served by get_real as a copy (was: 19 to 22 attributes set and fetched by name each step); the last call's value-reference list compared, not hashed | 2.42-2.82 s | 2.06-2.50 s |
 | the trajectory's controller and body at 20 Hz, the body in two RK4 sub-steps (tracking: path within 1.1 mm and 0.09 deg of the 50 Hz run, RMS errors within 0.1 mm and 0.003 deg; error against the monolithic reference 7.7e-5 -> 7.9e-5 m) | 54 000 doSteps, 2.34 s | 27 000, 1.09 s |
