@@ -129,7 +129,8 @@ class FishFmu(Fmi2Slave):
 
     def output_array(self) -> np.ndarray:
         """An array of the outputs in their order, for a model to write into and `publish`:
-        the table's own elements (no copy to publish) where they follow one another."""
+        where they follow one another, a view of the table's own elements (what the model
+        writes is what the guard serves)."""
         return self.table.values[self.output_slots]
 
     def publish(self, values: list[float] | np.ndarray) -> None:
