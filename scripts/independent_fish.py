@@ -1,5 +1,5 @@
 """An independent synthetic test set for `orchestrator analyze-video` (issue 36):
-`python scripts/independent_fish.py [--set development|acceptance] [--only NAME]`.
+`python scripts/independent_fish.py [--set development|acceptance|second|third] [--only NAME]`.
 
 A second generator that shares no code and no drawing rule with orchestrator/video
 (render.py, synthetic.py): the body is an elliptical rigid hull joined to a tapering
@@ -22,10 +22,11 @@ frames; the undulation angle is the peak-to-peak over a beat of the angle from t
 bending point to the tail tip against the hull's backward axis, the mean over the
 beats at full amplitude (sampled at 4 kHz); the frequency per bout as drawn.
 
-Two draws: `development` (seed 36001), on which changes to the analyser are tried, and
-`acceptance` (seed 36002, other parameters), drawn and measured before any was tried
-and held out (docs/video.md keeps them apart); clip k of a draw has the seed 100 seed +
-k. Writes only into a temporary folder.
+Draws: `development` (seed 36001), on which changes to the analyser are tried;
+`acceptance` (seed 36002, other parameters) and `second` (36003), each drawn and measured
+before anything was tried on it, then looked at and so joined to the chosen-on set; and
+`third` (36004), held out (docs/video.md keeps them apart). Clip k of a draw has the seed
+100 seed + k. Writes only into a temporary folder.
 """
 from __future__ import annotations
 
@@ -41,6 +42,7 @@ import cv2
 import numpy as np
 
 FIN = 0.16            # the caudal fin's share of the length
+FINS = ("lunate", "emarginate", "square", "pointed")
 TRUTH_RATE = 4000.0   # samples a second of the truth [1/s]
 EXPOSURE = 0.5        # of a frame period: the shutter is open this long (motion blur)
 SUBFRAMES = 4         # exposures averaged over it
@@ -309,7 +311,7 @@ ACCEPTANCE = _set(36002, {
 })
 
 
-def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
+def drawn_set(seed: int, count: int = 12, dealt: bool = False) -> dict[str, Fish]:
     """A draw whose every parameter comes from `seed` by rules fixed before it was run
     (issue 36, docs/video.md's second held-out draw): clip k's bending point b in the k-th
     of `count` equal strata of 35-75 % (the first at 35 %, the last at 75 %); the body from
@@ -322,10 +324,18 @@ def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
     over the whole clip, 4-8 beats a bout; head-fixed with probability 0.25, MPEG-4 with
     0.3; noise 2-5 grey levels, defocus 0.5-1.2 px, lighting drift 5-20 %, path
     curvature 0.05-0.4 rad/s, recoil yaw 1-4 deg; 640x480 px up to 60 fps, 400x300 above,
-    the path's travel at most half the frame's width. Uniform draws throughout."""
+    the path's travel at most half the frame's width. Uniform draws throughout. `dealt`
+    (the third draw) deals the fins, head-fixed clips and MPEG-4 files instead of drawing
+    each clip's: the four fins from a shuffled deck holding each equally often (three in
+    four with a trailing edge), head-fixed on a quarter of the clips and MPEG-4 on 30 %
+    (rounded), those clips a uniform choice."""
     rng = np.random.default_rng(seed)
     bends = 0.35 + 0.40 * (np.arange(count) + rng.uniform(0, 1, count)) / count
     bends[0], bends[-1] = 0.35, 0.75
+    if dealt:
+        fins = [str(f) for f in rng.permutation(np.resize(FINS, count))]
+        fixed = set(rng.choice(count, count // 4, replace=False).tolist())
+        mpeg = set(rng.choice(count, round(0.3 * count), replace=False).tolist())
     fishes = {}
     for k, bend in enumerate(bends):
         if bend < 0.45:
@@ -353,8 +363,8 @@ def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
         size = (640, 480) if fps <= 60 else (400, 300)
         fish_length = float(rng.uniform(*length))
         speed = min(float(rng.uniform(0.2, 1.5)), 0.5 * size[0] / (fish_length * duration))
-        fin = str(rng.choice(["lunate", "emarginate", "square", "pointed"]))
-        head_fixed = bool(rng.uniform() < 0.25)
+        fin = fins[k] if dealt else str(rng.choice(FINS))
+        head_fixed = k in fixed if dealt else bool(rng.uniform() < 0.25)
         fishes[f"{kind} {100 * bend:.0f} %, {fin}, {fps:g} fps, {len(bouts)} bout(s)"
                f"{', head-fixed' if head_fixed else ''}"] = Fish(
             length=fish_length, bend=float(bend), power=float(rng.uniform(*power)),
@@ -363,14 +373,18 @@ def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
             bouts=bouts, duration=duration, head_fixed=head_fixed, speed=speed,
             curvature=float(rng.uniform(0.05, 0.4)), recoil_yaw=float(rng.uniform(1.0, 4.0)), fps=fps, size=size,
             noise=float(rng.uniform(2.0, 5.0)), defocus=float(rng.uniform(0.5, 1.2)),
-            drift=float(rng.uniform(0.05, 0.2)), codec="mp4" if rng.uniform() < 0.3 else "jpeg")
+            drift=float(rng.uniform(0.05, 0.2)),
+            codec="mp4" if (k in mpeg if dealt else rng.uniform() < 0.3) else "jpeg")
     return _set(seed, fishes)
 
 
 # The second held-out draw (issue 36): its rules and seed written down and committed before it
-# was drawn or run; nothing was chosen on it.
+# was drawn or run, nothing chosen on it when it was run; since looked at, it is chosen on.
 SECOND = drawn_set(36003)
-SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND}
+# The third held-out draw (issue 36, session 6): 16 clips by drawn_set's rules, the fins,
+# head-fixed clips and MPEG-4 files dealt; written down and committed before it was drawn or run.
+THIRD = drawn_set(36004, count=16, dealt=True)
+SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND, "third": THIRD}
 
 
 def measure(name: str, fish: Fish, work: Path) -> dict:

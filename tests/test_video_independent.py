@@ -12,8 +12,8 @@ import pytest
 
 from orchestrator.video.analyze import analyze
 from orchestrator.video.segment import fish_is_dark
-from scripts.independent_fish import (ACCEPTANCE, DEVELOPMENT, FIN, SECOND, Fish, body_outline, centre_line, draw,
-                                     drawn_set, truth)
+from scripts.independent_fish import (ACCEPTANCE, DEVELOPMENT, FIN, SECOND, THIRD, Fish, body_outline, centre_line,
+                                     draw, drawn_set, truth)
 
 
 def test_a_still_tail_gives_the_bending_point_on_the_straight_body_and_no_angle():
@@ -58,6 +58,15 @@ def test_the_draws_hold_what_the_issue_asks(tmp_path):
     assert {n.split()[0] for n in SECOND} == {"flexible", "medium", "stiff"} and drawn_set(36003) == SECOND
     seeds = [f.seed for f in fishes + list(DEVELOPMENT.values())]
     assert {f.seed for f in second}.isdisjoint(seeds) and all(f.fps >= 8 * b[2] for f in second for b in f.bouts)
+    # the third: by the same rules, its fins dealt (a trailing edge on three in four), a quarter
+    # head-fixed, 30 % MPEG-4
+    third = list(THIRD.values())
+    assert len(third) == 16 and drawn_set(36004, count=16, dealt=True) == THIRD
+    assert min(f.fps for f in third) == 25.0 and max(f.fps for f in third) == 500.0
+    assert min(f.bend for f in third) == 0.35 and max(f.bend for f in third) == 0.75
+    assert sorted(f.fin for f in third) == sorted(["lunate", "emarginate", "square", "pointed"] * 4)
+    assert sum(f.head_fixed for f in third) == 4 and sum(f.codec == "mp4" for f in third) == 5
+    assert {f.seed for f in third}.isdisjoint(seeds + [f.seed for f in second])
     video = draw(replace(fish, codec="mp4"), tmp_path / "mp4")
     capture = cv2.VideoCapture(video)
     assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
