@@ -46,6 +46,7 @@ FINS = ("lunate", "emarginate", "square", "pointed")
 TRUTH_RATE = 4000.0   # samples a second of the truth [1/s]
 EXPOSURE = 0.5        # of a frame period: the shutter is open this long (motion blur)
 SUBFRAMES = 4         # exposures averaged over it
+FINE = 8              # points a pixel along each axis where a polygon's cover is sampled
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,25 @@ def truth(fish: Fish) -> dict:
             "bending_point_fraction": float(np.mean(fractions)), "fps": fish.fps}
 
 
+def coverage(polygon: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The fraction of each pixel of a (rows, cols) image inside `polygon` ((k, 2) image x,
+    y [px], pixel centres at integers): filled at FINE x FINE points a pixel in its
+    bounding box and averaged. OpenCV's anti-aliased fill grows a shape by 0.7 px all
+    round (a 30 px square covers 31.4), which put every drawn outline, the tail tip with
+    it, that far outside the geometry the truth is taken from."""
+    h, w = shape
+    x0, y0 = (max(0, int(np.floor(polygon[:, k].min())) - 1) for k in (0, 1))
+    x1, y1 = min(w, int(np.ceil(polygon[:, 0].max())) + 2), min(h, int(np.ceil(polygon[:, 1].max())) + 2)
+    out = np.zeros(shape, np.float32)
+    if x1 <= x0 or y1 <= y0:
+        return out
+    fine = np.zeros(((y1 - y0) * FINE, (x1 - x0) * FINE), np.uint8)
+    points = (polygon - [x0, y0] + 0.5) * FINE - 0.5          # a fine point's centre at each integer
+    cv2.fillPoly(fine, [np.round(points * 16).astype(np.int32)], 1, cv2.LINE_8, shift=4)
+    out[y0:y1, x0:x1] = fine.reshape(y1 - y0, FINE, x1 - x0, FINE).mean(axis=(1, 3))
+    return out
+
+
 def draw(fish: Fish, folder: Path) -> str:
     """Write the clip into `folder` (JPEG frames, or clip.mp4); the source to analyse."""
     rng = np.random.default_rng(fish.seed)
@@ -224,12 +244,9 @@ def draw(fish: Fish, folder: Path) -> str:
             k = i * SUBFRAMES + j
             points, tangent = centre_line(fish, level[k], phase[k])
             body, fin, _ = body_outline(fish, points, tangent)
-            layer_body, layer_fin = np.zeros((h, w), np.uint8), np.zeros((h, w), np.uint8)
-            for layer, polygon in ((layer_body, body), (layer_fin, fin)):
-                image = to_image(polygon, position[k], heading[k], fish.length)
-                cv2.fillPoly(layer, [np.round(image * 16).astype(np.int32)], 255, cv2.LINE_AA, shift=4)
-            body_cover, fin_cover = layer_body / 255.0, layer_fin / 255.0 * fish.fin_opacity
-            cover += np.maximum(body_cover, fin_cover).astype(np.float32) / SUBFRAMES
+            body_cover, fin_cover = (coverage(to_image(polygon, position[k], heading[k], fish.length), (h, w))
+                                     for polygon in (body, fin))
+            cover += np.maximum(body_cover, fin_cover * fish.fin_opacity) / SUBFRAMES
         t = i / fish.fps
         light = 1 + fish.drift * math.sin(2 * math.pi * t / max(fish.duration, 1.0))
         cx = w * (0.5 + 0.3 * math.sin(2 * math.pi * 0.7 * t / max(fish.duration, 1.0)))
