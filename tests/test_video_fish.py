@@ -19,7 +19,7 @@ from orchestrator.video.bouts import find_bouts
 from orchestrator.video.frames import prefetched
 from orchestrator.video.kinematics import (FrameMeasure, beat_envelope, beat_phasors, cross_sections,
                                           smooth_bending_point)
-from orchestrator.video.midline import Midline, tip_at_half_contrast
+from orchestrator.video.midline import Midline, tail_tip
 from orchestrator.video.render import Look, write_video
 from orchestrator.video.segment import Blob
 from orchestrator.video.synthetic import FIN, Swimmer, centre_line, frames, outline, tip_arc, truth
@@ -214,32 +214,26 @@ def test_a_body_bending_from_the_snout_is_a_whole_body_wave():
         assert smooth_bending_point(beat_envelope(*beat_phasors(noisy, t, [(0, len(t), 3.0)])), arc).fraction <= 0.03
 
 
-def _blurred_bar(width: int) -> Blob:
-    """A dark bar `width` px wide along y = 10 px, ending at x = 40 px, blurred (sigma 1.2
-    px); pixel centres at whole coordinates, as the analysis samples them."""
+def test_a_tail_that_only_narrows_ends_where_its_shade_falls_fastest():
+    """A bar 6 or 2 px wide ending at x = 40 px, blurred: no fin, the tip followed along the
+    midline to the blurred end's middle, not to where the blur has fallen to 30 % (the
+    core's outline, 40.6 px) nor back from the end the midline stopped short of."""
     x = np.arange(60.0)
     profile = 0.5 * (1 - np.vectorize(math.erf)((x - 40.0) / (1.2 * math.sqrt(2))))
-    across = np.zeros(20)
-    across[10 - width // 2:10 - width // 2 + width] = 1.0
     kernel = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)
-    image = np.outer(np.convolve(across, kernel / kernel.sum(), "same"), profile)
-    shade = np.clip(255 * image / image.max(), 0, 255).astype(np.uint8)
-    return Blob(0, 0, (shade > 0).astype(np.uint8), (shade > 0.3 * 255).astype(np.uint8), shade)
+    for width in (6, 2):
+        across = np.zeros(20)
+        across[10 - width // 2:10 - width // 2 + width] = 1.0
+        shade = np.outer(np.convolve(across, kernel / kernel.sum(), "same"), profile)
+        shade = np.clip(255 * shade / shade.max(), 0, 255).astype(np.uint8)
+        blob = Blob(0, 0, (shade > 0).astype(np.uint8), (shade > 0.3 * 255).astype(np.uint8), shade)
+        for end in (40.63, 37.0):
+            line = Midline(np.column_stack([np.linspace(10.0, end, 21), np.full(21, 10.0)]), np.full(21, 6.0))
+            found = tail_tip(line, blob)
+            assert found.points[-1] == pytest.approx([40.0, 10.0], abs=0.2) and found.fin_root is None
 
 
-def test_the_tail_tip_moves_back_to_the_outlines_half_contrast():
-    """A trailing edge: the tip at half the contrast, not where the blur has fallen to 30 %
-    (the core's outline); never forward; a tail that ends in a point (2 px wide) kept."""
-    outer = 40.0 + 1.2 * math.sqrt(2) * 0.3708                     # where the blur falls to 30 %: 40.63 px
-
-    def line(end: float) -> Midline:
-        return Midline(np.column_stack([np.linspace(10.0, end, 21), np.full(21, 10.0)]), np.full(21, 6.0))
-    assert tip_at_half_contrast(line(outer), _blurred_bar(6)).points[-1] == pytest.approx([40.0, 10.0], abs=0.2)
-    assert tip_at_half_contrast(line(37.0), _blurred_bar(6)).points[-1] == pytest.approx([37.0, 10.0])
-    assert tip_at_half_contrast(line(outer), _blurred_bar(2)).points[-1] == pytest.approx([outer, 10.0])
-
-
-def _drawn(inside, shape: tuple[int, int] = (40, 60), sub: int = 8, blur: float = 1.0) -> Blob:
+def _drawn(inside, shape: tuple[int, int] = (60, 100), sub: int = 8, blur: float = 1.0) -> Blob:
     """The shape `inside(x, y)` (pixel coordinates, centres at whole numbers) drawn at `sub`
     times the resolution, averaged down and blurred (sigma `blur` px); its core at 30 %."""
     ys, xs = np.mgrid[0:shape[0] * sub, 0:shape[1] * sub]
@@ -249,33 +243,54 @@ def _drawn(inside, shape: tuple[int, int] = (40, 60), sub: int = 8, blur: float 
     return Blob(0, 0, (shade > 0).astype(np.uint8), (shade > 0.3 * 255).astype(np.uint8), shade)
 
 
-def _ending_at(end: tuple[float, float], bend_from: float = 30.0) -> Midline:
-    """A midline along y = 20 px from x = -40 px that turns off at x = `bend_from` to `end`."""
-    x = np.linspace(-40.0, end[0], 21)
-    y = 20.0 + np.clip((x - bend_from) / (end[0] - bend_from), 0, 1) * (end[1] - 20.0)
-    return Midline(np.column_stack([x, y]), np.full(21, 10.0))
+def _fish(fin, turn: float = 0.0):
+    """inside(x, y) of a fish along y = 30 px from x = 5 px: its body 12 px wide tapering
+    to a 4 px peduncle at x = 60 px, where a fin (`fin(u, v)` in the fin's frame: u back
+    from the root, v across) starts, turned by `turn` deg."""
+    c, s = math.cos(math.radians(turn)), math.sin(math.radians(turn))
+
+    def inside(x, y):
+        half = np.interp(x, [5.0, 10.0, 30.0, 60.0], [2.0, 6.0, 6.0, 2.0])
+        body = (x >= 5) & (x <= 60) & (np.abs(y - 30) <= half)
+        u, v = (x - 60) * c + (y - 30) * s, -(x - 60) * s + (y - 30) * c
+        return body | ((u >= 0) & fin(u, v))
+    return inside
 
 
-def test_the_tail_tip_at_a_fork_is_the_apex_of_its_v():
-    """A forked fin's V (opening 92 deg, apex at x = 30 px): its core reaches a pixel past
-    the apex and half contrast along the body 0.7 px past it; the tip found is the apex."""
-    def forked(x, y):
-        v = (x > 30) & (np.abs(y - 20) < (x - 30) * math.tan(math.radians(46)))
-        return (x > 5) & (x < 40) & (np.abs(y - 20) < 10) & ~v
-    blob = _drawn(forked)
-    assert np.nonzero(blob.core[20])[0].max() == 31
-    for end in ((31.0, 20.0), (31.5, 20.5), (32.0, 19.0)):
-        assert tip_at_half_contrast(_ending_at(end), blob).points[-1] == pytest.approx([30.0, 20.0], abs=0.3)
+def _lunate(u, v):
+    """A crescent 28 px across: its notch's apex on the axis 9 px behind the root, its
+    lobes' tips 20 px behind it."""
+    edge = 9.0 + 11.0 * (np.abs(v) / 14.0) ** 1.5          # the trailing edge, back from the root
+    return (np.abs(v) <= 2.0 + 12.0 * np.clip(u / 14.0, 0, 1)) & (u <= edge)
 
 
-def test_the_tail_tip_at_a_wide_trailing_edge_is_its_middle():
-    """A truncate fin 16 px wide: a midline that meets its edge 4 px off the middle, turned
-    11 deg off the body's line, ends in the middle (half a pixel off: seen from the tilted
-    midline, the blur's rounded corners cut the edge's run unevenly)."""
-    blob = _drawn(lambda x, y: (x > 5) & (x < 40) & (np.abs(y - 20) < 8))
-    for side in (-4.0, 4.0):
-        tip = tip_at_half_contrast(_ending_at((40.5, 20.0 + side), bend_from=20.0), blob).points[-1]
-        assert tip == pytest.approx([40.0, 20.0], abs=0.6)
+def _into(end: tuple[float, float], bend_from: float = 50.0) -> Midline:
+    """A midline along y = 30 px from x = 5 px that runs off from x = `bend_from` to `end`."""
+    x = np.linspace(5.0, end[0], 21)
+    y = 30.0 + np.clip((x - bend_from) / (end[0] - bend_from), 0, 1) * (end[1] - 30.0)
+    return Midline(np.column_stack([x, y]), np.interp(x, [5.0, 30.0, 60.0, 80.0], [4.0, 12.0, 4.0, 8.0]))
+
+
+@pytest.mark.parametrize("turn", [0.0, 25.0])
+def test_the_tail_tip_of_a_lunate_fin_is_its_notchs_apex(turn):
+    """A lunate fin straight on or turned 25 deg: a midline that has run into either of its
+    lobes (the skeleton's end, the one or the other from frame to frame) ends within half a
+    pixel of the notch's apex, its fin starting at the peduncle."""
+    blob = _drawn(_fish(_lunate, turn))
+    c, s = math.cos(math.radians(turn)), math.sin(math.radians(turn))
+    apex = np.array([60.0 + 9.0 * c, 30.0 + 9.0 * s])
+    for lobe in (1.0, -1.0):
+        found = tail_tip(_into((60.0 + 16.0 * c - 10.0 * lobe * s, 30.0 + 16.0 * s + 10.0 * lobe * c)), blob)
+        assert np.linalg.norm(found.points[-1] - apex) <= 0.5
+        assert found.fin_root * found.length == pytest.approx(55.0, abs=5.0)
+
+
+def test_the_tail_tip_of_a_square_fin_is_its_edges_middle():
+    """A square fin 16 px long: a midline meeting its trailing edge 5 px off the middle
+    ends in the middle."""
+    blob = _drawn(_fish(lambda u, v: (u <= 16.0) & (np.abs(v) <= 2.0 + 6.0 * np.clip(u / 8.0, 0, 1))))
+    for side in (-5.0, 5.0):
+        assert tail_tip(_into((76.5, 30.0 + side)), blob).points[-1] == pytest.approx([76.0, 30.0], abs=0.5)
 
 
 def test_the_slices_leave_out_a_turned_fins_lobe_beside_the_body():

@@ -30,7 +30,7 @@ from .frames import Footage, open_footage, prefetched
 from .bouts import MIN_CYCLES, Bout, beat_spans, bout_figures
 from .kinematics import (JOINTED, beat_envelope, beat_phasors, bending_point, cross_sections, measure, peak_frequency,
                          recoil_pivot, repivot, slice_count, smooth_bending_point, swimming_speed)
-from .midline import Midline, find_midline, head_first_score, tip_at_half_contrast
+from .midline import Midline, find_midline, head_first_score, tail_tip
 from .segment import Blob, Finder, background_model
 
 POINTS = 21
@@ -156,7 +156,7 @@ def analyze(source: str, out_dir: Path, fps: float | None = None, scale: float |
     _check(footage, source, scale, roi, max_pixels)
     writable(out_dir, f"--out {out_dir}")         # before the analysis: its work is not lost on a bad folder
     result = track(footage, roi, settings)
-    lines = [None if line is None else tip_at_half_contrast(line, result.masks[i])
+    lines = [None if line is None else tail_tip(line, result.masks[i])
              for i, line in enumerate(orient(result.lines))]
     valid = [i for i, line in enumerate(lines) if line is not None]
     times = np.array(valid, dtype=float) / footage.fps

@@ -4,11 +4,11 @@ continued straight to the outline: a skeleton forks into the lobes of a forked f
 wanders at a blunt snout, while the continuation of the body's own line meets the
 fin's centre, the fork, and the snout's tip; smoothed and resampled by arc length; the
 local width from the distance transform (used to tell the head, the wider end, from
-the tail); once the head is known, the tail's tip moved to the outline's half contrast."""
+the tail); once the head is known, the tail's end along the fin's line of symmetry
+to where it leaves the fish (`tail_tip`)."""
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import cv2
@@ -16,7 +16,6 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
-from skimage.measure import find_contours
 from skimage.morphology import skeletonize
 
 from .segment import Blob
@@ -24,20 +23,22 @@ from .segment import Blob
 TRIM = 0.02     # of the skeleton's path cut at an end without a fork
 END = 0.25      # of the skeleton's path at each end where a fork is cut off
 NOTCH_DEPTH = 1.5   # px: the least depth of a notch in the outline a midline may end in
-EDGE_LENGTH = 8.0   # px: the least length of a trailing edge's outline (shorter, the tail ends in a point)
-EDGE_WIDTH = 4.0    # px: the least width just inside the tail's tip of an edge, not a point
-NOTCH_SIDES = (2.0, 6.0)    # px along the outline either side of a notch's apex where its sides are fitted
-NOTCH_ANGLE = 20.0  # deg: the least angle between those sides, whose meeting point a straight edge leaves undefined
-EDGE_TURN = 60.0    # deg: how far from square to the tail's end direction a trailing edge's outline may run
+STATION_PX = 1.0    # px between the stations along the tail where its width is summed (`_peduncle`)
+ACROSS = 0.2        # of the length each side of the midline: a station's width is summed over this
+LAG = 0.1           # of the length: a station is cut square to the chord from this far ahead of it
+FIN_REACH = 0.35    # of the length: the fin's pixels are looked for within this of its root
+RAY_STEP_PX = 0.25  # px between the shade's samples along the fin's line of symmetry
+EDGE_SEARCH_PX = 5.0    # px before the shade's first fall below half where its own level is looked for
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
 @dataclass(frozen=True)
 class Midline:
-    """Midline points (n, 2) as image (x, y) [px] from one end to the other, and the
-    body width at each [px]."""
+    """Midline points (n, 2) as image (x, y) [px] from one end to the other, the body
+    width at each [px] and, head first, where its fin starts."""
     points: np.ndarray
     width: np.ndarray
+    fin_root: float | None = None    # where the fin starts [of the length], once found (`tail_tip`)
 
     @functools.cached_property
     def length(self) -> float:
@@ -157,136 +158,120 @@ def find_midline(blob: Blob, n: int = 21) -> Midline | None:
     return Midline(np.column_stack([rc[:, 1] + x0, rc[:, 0] + y0]), 2.0 * distance[r, c])
 
 
-def _outline_near(shade: np.ndarray, end: np.ndarray, level: float, reach: float,
-                  most: float) -> tuple[np.ndarray, np.ndarray] | None:
-    """The outline of `shade` at `level` (sub-pixel, crop x, y [px]) within `reach` of
-    `end` that passes nearest it, turned so that its point nearest `end` is in the middle,
-    and each point's arc length from that one [px, signed]; None without an outline
-    passing within `most` of `end`."""
-    x0, y0 = (max(0, int(v - reach)) for v in end)
-    window = shade[y0:int(end[1] + reach) + 1, x0:int(end[0] + reach) + 1]
-    contours = find_contours(np.pad(window, 1), level)       # padded: closed where the window cuts the fish
-    if not contours:
+def _arc(points: np.ndarray) -> np.ndarray:
+    """Arc length [px] from the first point to each of `points` (n, 2)."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+def _peduncle(points: np.ndarray, sample) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """(arc length [px], centre, unit tangent) of the fin's root, from the midline
+    `points` (crop x, y, head first): of stations STATION_PX apart over its back half, the
+    first that is the narrowest from LAG of the length ahead of it to half that behind it
+    (a pointed fin narrows again further back) and has a wider one behind it: the
+    peduncle ahead of the fin, not a narrowing where the midline has run on into a lobe
+    of the fin, behind it. A station's width is the shade summed across it, ACROSS of the
+    length each side, square to the chord from LAG ahead of it (a midline turning into a
+    lobe turns its cross-sections less); `sample` maps (k, 2) points to the shade [0,
+    255]. The centre is the shade's across the peduncle. None if the tail only narrows
+    to its end."""
+    s = _arc(points)
+    where = np.arange(0.5 * s[-1], s[-1], STATION_PX)
+    if len(where) < 3:
         return None
-    near = end - [x0, y0] + 1
-    outline = min(contours, key=lambda c: float(np.min(np.linalg.norm(c[:, ::-1] - near, axis=1))))[:, ::-1]
-    outline = outline - 1 + [x0, y0]
-    distance = np.linalg.norm(outline - end, axis=1)
-    nearest = int(np.argmin(distance))
-    if distance[nearest] > most:
-        return None
-    if np.allclose(outline[0], outline[-1]):
-        outline = np.roll(outline[:-1], (len(outline) - 1) // 2 - nearest, axis=0)
-        nearest = len(outline) // 2
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(outline, axis=0), axis=1))])
-    return outline, s - s[nearest]
-
-
-def _notch_apex(outline: np.ndarray, s: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
-    """The apex of a notch of the `outline` (`_outline_near`) at the tail's end (heading
-    `direction`, away from the head): where the straight lines fitted to it NOTCH_SIDES px
-    either side of the point nearest the end meet, if they cross at NOTCH_ANGLE or more
-    and in front of both sides (a V opening backward, a forked fin's fork), else None. The
-    blur rounds the apex, and the outline there runs on into the V; the sides stay straight."""
-    sides = []
-    for sign in (1, -1):
-        side = outline[(sign * s >= NOTCH_SIDES[0]) & (sign * s <= NOTCH_SIDES[1])]
-        if len(side) < 3:
-            return None
-        centre = side.mean(axis=0)
-        sides.append((centre, np.linalg.eigh((side - centre).T @ (side - centre))[1][:, 1]))
-    (c1, u1), (c2, u2) = sides
-    if np.degrees(np.arccos(min(abs(float(u1 @ u2)), 1.0))) < NOTCH_ANGLE:
-        return None
-    apex = c1 + np.linalg.solve(np.column_stack([u1, -u2]), c2 - c1)[0] * u1
-    return apex if min((c1 - apex) @ direction, (c2 - apex) @ direction) > 0.5 else None
-
-
-def _edge_middle(outline: np.ndarray, s: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
-    """The middle (by arc length) of the trailing edge on the `outline` (`_outline_near`)
-    at the tail's end: the run through the point nearest the end where the outline runs
-    within EDGE_TURN of square to `direction`, if it is EDGE_LENGTH long or more (an
-    edge, not a point), else None."""
-    tangent = np.gradient(outline, axis=0)
+    centres = np.column_stack([np.interp(where, s, points[:, k]) for k in (0, 1)])
+    lag = max(1, int(round(LAG * s[-1] / STATION_PX)))
+    ahead = np.column_stack([np.interp(where - lag * STATION_PX, s, points[:, k]) for k in (0, 1)])
+    tangent = centres - ahead
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
-    square = np.abs(tangent @ np.array([-direction[1], direction[0]])) >= math.cos(math.radians(EDGE_TURN))
-    middle = int(np.argmin(np.abs(s)))
-    if not square[middle]:
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    reach = np.arange(-ACROSS * s[-1], ACROSS * s[-1] + 0.5, 0.5)        # px across, 0.5 apart
+    across = sample((centres[:, None, :] + reach[None, :, None] * normal[:, None, :]).reshape(-1, 2))
+    across = across.reshape(len(where), -1)
+    width = np.clip(across / 127.5, 0.0, 1.0).sum(axis=1) * 0.5      # over half contrast: a translucent fin's too
+    narrowest = np.array([width[k] <= width[max(0, k - lag):k + lag // 2 + 1].min() for k in range(len(width) - 1)])
+    reach_behind = int(round(FIN_REACH * s[-1] / STATION_PX))
+    rise = np.array([width[k + 1:k + 1 + reach_behind].max() - width[k] for k in range(len(width) - 1)])
+    if not (narrowest & (rise > 0)).any():
         return None
-    breaks = np.nonzero(~square)[0]
-    first = int(breaks[breaks < middle].max()) + 1 if (breaks < middle).any() else 0
-    last = int(breaks[breaks > middle].min()) - 1 if (breaks > middle).any() else len(s) - 1
-    if s[last] - s[first] < EDGE_LENGTH:
-        return None
-    half = 0.5 * (s[first] + s[last])
-    return np.array([np.interp(half, s[first:last + 1], outline[first:last + 1, k]) for k in (0, 1)])
+    k = int(np.argmax(np.where(narrowest, rise, -np.inf)))
+    near = np.where(np.abs(reach) <= 0.5 * width[k] + EDGE_SEARCH_PX, across[k], 0.0)
+    centre = centres[k] + normal[k] * float(near @ reach / max(near.sum(), 1e-9))
+    return float(where[k]), centre, tangent[k]
 
 
-def tip_at_half_contrast(line: Midline, blob: Blob, span: float = 3.0, most: float = 4.0) -> Midline:
-    """The head-first midline with its tail tip moved onto the outline where the fish's
-    shade (segment.Blob.shade) is half its peak over the last `span` px, if that outline
-    passes within `most` px of the tip (the core's outline, at a lower level, lies out in
-    the blurred edge and fills the apex of a forked fin's V): to the apex of a notch (a
-    forked fin's fork, `_notch_apex`, within `most`); else to the middle of a trailing
-    edge (a truncate or rounded fin, `_edge_middle`), the outline looked at within a
-    quarter of the length; else back along the tail's end direction to half contrast, by
-    at most half of `most`, where the tail is EDGE_WIDTH wide just inside its tip (a fork
-    too small to fit). A tail that ends in a point (a robot's tapered tail, a larva's fin
-    fold) keeps its tip. Measured on the synthetic fish (tests/test_video_fish.py,
-    scripts/video_recovery.py): a fork found 0.2-0.3 px past the true one where the
-    core's notch lies 1 px past it, further along the fin than the chord and so outward;
-    the skeleton's straight continuation meets a wide trailing edge off its middle."""
-    points = line.points
+def _fin_axis(blob: Blob, root: np.ndarray, direction: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """The fin's line of symmetry (crop x, y of its root, a unit direction away from the
+    head): from the peduncle's centre `root` through the shade-weighted centre of the
+    fish's pixels behind the line through `root` square to `direction`, within `reach`
+    px; twice, the second time cut square to the first line. A symmetric fin's centre lies
+    on its line of symmetry whatever its shape, and a rigid fin's continues the peduncle."""
+    ys, xs = np.nonzero(blob.crop)
+    pixels = np.column_stack([xs, ys]).astype(float)
+    weight = blob.shade[ys, xs].astype(float)
+    for _ in range(2):
+        offset = pixels - root
+        behind = (offset @ direction > 0) & (np.linalg.norm(offset, axis=1) <= reach) & (weight > 0)
+        if np.count_nonzero(behind) < 3:
+            break
+        centre = weight[behind] @ pixels[behind] / weight[behind].sum()
+        direction = (centre - root) / max(float(np.linalg.norm(centre - root)), 1e-9)
+    return root, direction
+
+
+def _edge_along(sample, start: np.ndarray, direction: np.ndarray, most: float) -> float | None:
+    """How far [px] from `start` along `direction` the shade (`sample`) first leaves the
+    fish: where it falls to half its highest within EDGE_SEARCH_PX before its first step
+    below half the highest so far (the blurred edge's middle, at a translucent fin's own
+    shade rather than the body's); None if it does not fall so within `most` px."""
+    steps = np.arange(0.0, most, RAY_STEP_PX)
+    along = sample(start + steps[:, None] * direction)
+    below = np.nonzero(along < 0.5 * np.maximum.accumulate(along))[0]
+    if not len(below):
+        return None
+    first = max(0, int(below[0]) - int(EDGE_SEARCH_PX / RAY_STEP_PX))
+    peak = first + int(np.argmax(along[first:below[0]]))
+    half = 0.5 * float(along[peak])
+    k = peak + int(np.argmax(along[peak:] < half))
+    if k == peak:
+        return None
+    return float(steps[k - 1] + (along[k - 1] - half) / (along[k - 1] - along[k]) * RAY_STEP_PX)
+
+
+def tail_tip(line: Midline, blob: Blob) -> Midline:
+    """The head-first midline ending at its tail tip: where the fin's line of symmetry
+    (`_fin_axis`), from the peduncle (`_peduncle`), leaves the fish (`_edge_along` on the
+    shade, segment.Blob.shade): a notched fin's notch, a square or rounded fin's middle,
+    a pointed fin's point; behind the peduncle the midline runs straight along that line,
+    and `fin_root` is where it starts. A tail that only narrows to its end is followed
+    along the midline's chord over its last 2 EDGE_SEARCH_PX. The skeleton's own end lies
+    in one of a notched fin's lobes, the one or the other from frame to frame, and a ray
+    along its end direction misses the notch on a bent tail: the fin's own symmetry does
+    not depend on either."""
     origin = np.array([blob.x0, blob.y0], dtype=float)
-    end = points[-1] - origin
-    direction = end - (points[-2] - origin)
-    direction = direction / max(float(np.linalg.norm(direction)), 1e-9)
+    points = line.points - origin
     shade = blob.shade.astype(float)
-    steps = np.arange(-2 * span, 2 * span + 1) * 0.5
 
-    def sampled(points_xy: np.ndarray) -> np.ndarray:
-        return map_coordinates(shade, points_xy[:, ::-1].T, order=1, mode="constant")
-    along = sampled(end + steps[:, None] * direction)
-    half = 0.5 * float(along[steps <= 0].max())
-    tip = _outline_tip(shade, end, direction, half, most, max(3 * most, 0.25 * line.length))
-    if tip is None:
-        tip = _back_to_half(sampled, end, direction, steps, along, half, 0.5 * most)
-    if tip is None:
-        return line
-    moved = points.copy()
-    moved[-1] = tip + origin
-    return Midline(moved, line.width)
-
-
-def _outline_tip(shade: np.ndarray, end: np.ndarray, direction: np.ndarray, level: float, most: float,
-                 reach: float) -> np.ndarray | None:
-    """The tail tip on the outline at `level` (crop x, y [px]; looked for within `reach`)
-    that passes within `most` of `end`: a notch's apex within `most` of it, else the
-    middle of the trailing edge through it; None if the tail ends in neither."""
-    found = _outline_near(shade, end, level, reach, most)
+    def sample(xy: np.ndarray) -> np.ndarray:
+        return map_coordinates(shade, xy[:, ::-1].T, order=1, mode="constant")
+    s = _arc(points)
+    found = _peduncle(points, sample)
     if found is None:
-        return None
-    outline, s = found
-    tip = _notch_apex(outline, s, direction)
-    if tip is not None:
-        return tip if np.linalg.norm(tip - end) <= most else None
-    return _edge_middle(outline, s, direction)
-
-
-def _back_to_half(sampled, end: np.ndarray, direction: np.ndarray, steps: np.ndarray, along: np.ndarray,
-                  half: float, most: float) -> np.ndarray | None:
-    """The point back along `direction` from `end` where the shade (`along`, sampled at
-    `steps` px) falls from its peak behind `end` to `half`, at most `most` px back, never
-    forward; None where the tail is narrower than EDGE_WIDTH 1.5 px inside its tip (a point)."""
-    peak = int(np.argmax(np.where(steps <= 0, along, -1.0)))
-    below = np.nonzero(along[peak:] < half)[0]
-    across = np.array([-direction[1], direction[0]])
-    inside = sampled(end - 1.5 * direction + np.arange(-12, 13)[:, None] * 0.5 * across)
-    if not len(below) or 0.5 * np.count_nonzero(inside >= half) < EDGE_WIDTH:
-        return None
-    k = peak + int(below[0])
-    edge = steps[k - 1] + 0.5 * (along[k - 1] - half) / (along[k - 1] - along[k])
-    return end + min(max(edge, -most), 0.0) * direction
+        root_arc = max(0.0, s[-1] - 2 * EDGE_SEARCH_PX)
+        root = np.array([np.interp(root_arc, s, points[:, k]) for k in (0, 1)])
+        direction = (points[-1] - root) / max(float(np.linalg.norm(points[-1] - root)), 1e-9)
+    else:
+        root_arc, root, tangent = found
+        root, direction = _fin_axis(blob, root, tangent, FIN_REACH * s[-1])
+    edge = _edge_along(sample, root, direction, 2 * (s[-1] - root_arc) + 2 * EDGE_SEARCH_PX)
+    if edge is None:
+        return line
+    ahead = s < root_arc
+    path = np.vstack([points[ahead], root, root + edge * direction])
+    arc = _arc(path)
+    target = np.linspace(0.0, arc[-1], len(points))
+    moved = np.column_stack([np.interp(target, arc, path[:, k]) for k in (0, 1)]) + origin
+    width = np.interp(target / arc[-1], s / s[-1], line.width)
+    return Midline(moved, width, None if found is None else float(arc[-2] / arc[-1]))
 
 
 def head_first_score(line: Midline) -> float:
