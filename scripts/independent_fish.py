@@ -221,6 +221,26 @@ def coverage(polygon: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return out
 
 
+def exposures(fish: Fish) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(level, phase, position, heading) at each frame's SUBFRAMES exposures, (frames x
+    SUBFRAMES) of them in order: what `draw` draws each frame from."""
+    frames = int(round(fish.duration * fish.fps))
+    offsets = (np.arange(SUBFRAMES) + 0.5) / SUBFRAMES * EXPOSURE / fish.fps
+    times = ((np.arange(frames) / fish.fps)[:, None] + offsets[None, :]).ravel()
+    return (*amplitude(fish, times), *path(fish, times))
+
+
+def drawn_tips(fish: Fish) -> np.ndarray:
+    """(frames, 2) image x, y [px] of the tail tip (the truth's: the middle of the fin's
+    trailing edge) in each frame, the mean over its exposures."""
+    level, phase, position, heading = exposures(fish)
+    tips = []
+    for k in range(len(level)):
+        points, tangent = centre_line(fish, level[k], phase[k])
+        tips.append(to_image(body_outline(fish, points, tangent)[2][None], position[k], heading[k], fish.length)[0])
+    return np.array(tips).reshape(-1, SUBFRAMES, 2).mean(axis=1)
+
+
 def draw(fish: Fish, folder: Path) -> str:
     """Write the clip into `folder` (JPEG frames, or clip.mp4); the source to analyse."""
     rng = np.random.default_rng(fish.seed)
@@ -230,10 +250,7 @@ def draw(fish: Fish, folder: Path) -> str:
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     bottom = 150 + 10 * texture + 25 * (xx / w - 0.5)
     frames = int(round(fish.duration * fish.fps))
-    offsets = (np.arange(SUBFRAMES) + 0.5) / SUBFRAMES * EXPOSURE / fish.fps
-    times = (np.arange(frames) / fish.fps)[:, None] + offsets[None, :]
-    level, phase = amplitude(fish, times.ravel())
-    position, heading = path(fish, times.ravel())
+    level, phase, position, heading = exposures(fish)
     folder.mkdir(parents=True, exist_ok=True)
     writer = None
     if fish.codec == "mp4":

@@ -10,10 +10,12 @@ import cv2
 import numpy as np
 import pytest
 
-from orchestrator.video.analyze import analyze
+from orchestrator.video.analyze import Settings, analyze, orient, track
+from orchestrator.video.frames import open_footage
+from orchestrator.video.midline import tail_tip
 from orchestrator.video.segment import fish_is_dark
 from scripts.independent_fish import (ACCEPTANCE, DEVELOPMENT, FIN, SECOND, THIRD, Fish, body_outline, centre_line,
-                                     draw, drawn_set, truth)
+                                     draw, drawn_set, drawn_tips, truth)
 
 
 def test_a_still_tail_gives_the_bending_point_on_the_straight_body_and_no_angle():
@@ -83,6 +85,25 @@ def test_the_first_frames_of_a_clip_shorter_than_the_background_window(tmp_path)
     assert len(found) == 2 and all(abs(f - t) <= 0.03 * t for f, t in zip(found, truth(fish)["bout_frequencies_hz"]))
     # the first frames are in the first bout, as the rest of it: it starts with the clip (measured 0.0 s)
     assert report["bouts"][0]["start_s"] <= 0.5 / fish.bouts[0][2]
+
+
+def test_a_wide_notched_fin_held_still_keeps_its_tail_tip_on_the_notch(tmp_path):
+    # the second draw's head-fixed 60 fps clip, an emarginate fin 0.28 L across and a small excursion:
+    # the tail tip in one lobe or the other from frame to frame (from the drawn tip: 14.6 px in the
+    # median frame, 23 px in the 90th percentile), the tail's signal flipped at the frame rate and its
+    # bout came out at 18.5 or 30 Hz. On the fin's line of symmetry: 0.58 px, 1.08 px, at most 1.4
+    fish = SECOND["medium 53 %, emarginate, 60 fps, 1 bout(s), head-fixed"]
+    source = draw(fish, tmp_path / "clip")
+    result = track(open_footage(source, fish.fps), None, Settings())
+    found = {i: tail_tip(line, result.masks[i]).points[-1] for i, line in enumerate(orient(result.lines)) if line}
+    off = np.linalg.norm(np.array(list(found.values())) - drawn_tips(fish)[list(found)], axis=1)
+    assert len(off) == len(drawn_tips(fish)) and np.median(off) <= 0.75 and np.percentile(off, 90) <= 1.5
+    assert off.max() <= 3.0
+    report, true = analyze(source, tmp_path / "analysis", fps=fish.fps), truth(fish)
+    assert report["reliable"] and [b["counted"] for b in report["bouts"]] == [True]
+    assert report["bouts"][0]["tail_beat_frequency_hz"] == pytest.approx(true["frequency_hz"], rel=0.03)
+    assert abs(report["bending_point_fraction"] - true["bending_point_fraction"]) <= 0.05
+    assert abs(report["undulation_angle_deg"] - true["undulation_angle_deg"]) <= 4.0
 
 
 # Three chosen-on clips end to end, a flexible, a medium and a stiff body (issue 36's bounds:
