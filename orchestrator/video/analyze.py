@@ -261,16 +261,13 @@ def _bending(result: Track, lines, valid: list[int], length: float, settings: Se
     fish's core (the mask's fringe carries a turned fin's blurred lobes forward into the
     slices in front of the fin) and, for a smooth tail, gated by its midline
     (kinematics.cross_sections). A fish's bending point is found on the beat's envelope
-    (kinematics.smooth_bending_point, to the fin's root where most frames' midlines found
-    one: its median), a robot's joint on the envelope's standard
+    (kinematics.smooth_bending_point), a robot's joint on the envelope's standard
     deviation (kinematics.bending_point). Either is the median of GRIDS estimates, each on
     the slices moved back by another 1/GRIDS of a slice (on one grid it jumped by two
     slices when the length changed by a third of one); the uncertainty is the larger of
     the onset's interval (median over the grids) and half their range."""
     head_fraction = settings.head_fraction or MAX_HEAD_FRACTION
     count = slice_count(length)
-    roots = [lines[i].fin_root for i in valid if lines[i].fin_root is not None]
-    fin_root = float(np.median(roots)) if 2 * len(roots) > len(valid) else None
     for _ in range(3):
         ms = [measure(result.masks[i], lines[i], head_fraction, 0.5) for i in valid]
         tip = np.array([m.tip_lateral for m in ms])
@@ -286,7 +283,7 @@ def _bending(result: Track, lines, valid: list[int], length: float, settings: Se
             times, rows = np.array(valid, dtype=float)[active] / fps, np.cumsum([0] + [b - a for a, b in spans])
             bouts = [(rows[k], rows[k + 1], peak_frequency(tip[a:b], fps)) for k, (a, b) in enumerate(spans)]
             envelopes = [beat_envelope(*beat_phasors(sections[:, g], times, bouts)) for g in range(GRIDS)]
-            onsets = [smooth_bending_point(e, x, fin_root) for e, x in zip(envelopes, grids)]
+            onsets = [smooth_bending_point(e, x) for e, x in zip(envelopes, grids)]
             found, interval = [o.fraction for o in onsets], float(np.median([o.uncertainty for o in onsets]))
             models = [o.model for o in onsets]
             fit = {"model": max(set(models), key=models.count), "power": float(np.median([o.power for o in onsets])),

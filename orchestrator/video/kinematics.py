@@ -384,13 +384,10 @@ def beat_envelope(phasors: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return np.sqrt(weights @ np.abs(phasors) ** 2 / max(weights.sum(), 1e-300))
 
 
-def smooth_bending_point(envelope: np.ndarray, arc: np.ndarray, fin_root: float | None = None) -> Onset:
+def smooth_bending_point(envelope: np.ndarray, arc: np.ndarray) -> Onset:
     """Where a fish's body starts to bend, from the beat's envelope [px] (`beat_envelope`)
     at fractions `arc` of the length, snout to its peak (behind it the fin's edge and the
-    tip's slices fall off) or to the fin's root [of the length] if that is nearer: the fin
-    is rigid, its motion grows along it as a lever's, not as the body's law (with the fin,
-    tails bending from 55-65 % of the independent fish came out 0.011-0.027 L late, a p =
-    2.5 law fitted as 2.0). Two models, fitted by weighted least squares:
+    tip's slices fall off). Two models, fitted by weighted least squares:
     - stiff front: e = a + b s (what is left of the front's motion in the head's frame: the
       head axis's own error and a rigid hull's wobble at the beat, constant or growing
       linearly along it) plus c (s - p)^q behind an onset p;
@@ -404,7 +401,7 @@ def smooth_bending_point(envelope: np.ndarray, arc: np.ndarray, fin_root: float 
     threshold; the onset's uncertainty is half the width of its profile interval (the onsets
     whose best weighted residual R is within n ln(R / R_min) <= 1 of the least, 68 % for
     Gaussian errors)."""
-    last = int(np.argmax(envelope if fin_root is None else np.where(arc <= fin_root, envelope, -np.inf)))
+    last = int(np.argmax(envelope))
     e, s = envelope[:last + 1], arc[:last + 1]
     n = len(e)
     floor = max(float(np.median(np.sort(envelope)[:max(3, len(envelope) // 4)])), 1e-3 * float(envelope.max()))
