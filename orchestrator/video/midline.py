@@ -25,7 +25,8 @@ END = 0.25      # of the skeleton's path at each end where a fork is cut off
 NOTCH_DEPTH = 1.5   # px: the least depth of a notch in the outline a midline may end in
 STATION_PX = 1.0    # px between the stations along the tail where its width is summed (`_peduncle`)
 ACROSS = 0.2        # of the length each side of the midline: a station's width is summed over this
-LAG = 0.1           # of the length: a station is cut square to the chord from this far ahead of it
+CHORD_PX = 2.0      # px: a station is cut square to the midline's chord from this far ahead of it
+LAG = 0.1           # of the length: a peduncle is the narrowest station from this far ahead of it
 FIN_REACH = 0.35    # of the length: the fin's pixels are looked for within this of its root
 RAY_STEP_PX = 0.25  # px between the shade's samples along the fin's line of symmetry
 EDGE_SEARCH_PX = 5.0    # px before the shade's first fall below half where its own level is looked for
@@ -165,22 +166,22 @@ def _arc(points: np.ndarray) -> np.ndarray:
 
 def _peduncle(points: np.ndarray, sample) -> tuple[float, np.ndarray, np.ndarray] | None:
     """(arc length [px], centre, unit tangent) of the fin's root, from the midline
-    `points` (crop x, y, head first): of stations STATION_PX apart over its back half, the
-    first that is the narrowest from LAG of the length ahead of it to half that behind it
-    (a pointed fin narrows again further back) and has a wider one behind it: the
-    peduncle ahead of the fin, not a narrowing where the midline has run on into a lobe
-    of the fin, behind it. A station's width is the shade summed across it, ACROSS of the
-    length each side, square to the chord from LAG ahead of it (a midline turning into a
-    lobe turns its cross-sections less); `sample` maps (k, 2) points to the shade [0,
-    255]. The centre is the shade's across the peduncle. None if the tail only narrows
-    to its end."""
+    `points` (crop x, y, head first): of stations STATION_PX apart over its back half that
+    are the narrowest from LAG of the length ahead of them to half that behind (a pointed
+    fin narrows again further back), the one that the widest station within FIN_REACH
+    behind it exceeds the most: the peduncle ahead of the fin, not a narrowing where the
+    midline has run on into a lobe of the fin, nor a bend's. A station's width is where the shade is over half contrast
+    (a translucent fin's too), ACROSS of the length each side, square to the midline's
+    chord from CHORD_PX ahead of it; `sample` maps (k, 2) points to the shade [0, 255].
+    The centre is the shade's across the peduncle. None if the tail only narrows to its
+    end."""
     s = _arc(points)
     where = np.arange(0.5 * s[-1], s[-1], STATION_PX)
     if len(where) < 3:
         return None
     centres = np.column_stack([np.interp(where, s, points[:, k]) for k in (0, 1)])
     lag = max(1, int(round(LAG * s[-1] / STATION_PX)))
-    ahead = np.column_stack([np.interp(where - lag * STATION_PX, s, points[:, k]) for k in (0, 1)])
+    ahead = np.column_stack([np.interp(where - CHORD_PX, s, points[:, k]) for k in (0, 1)])
     tangent = centres - ahead
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])

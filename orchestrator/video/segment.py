@@ -53,7 +53,7 @@ class Blob:
     """The fish's mask cropped to its bounding box plus PAD pixels (uint8, 1 inside),
     its corner at (x0, y0) in the frame, its core (the same crop, module docstring) and
     its shade (the same crop's difference from the bottom, for the tail tip's sub-pixel
-    edge, midline.tip_at_half_contrast): a frame's worth of masks costs kilobytes."""
+    edge, midline.tail_tip): a frame's worth of masks costs kilobytes."""
     x0: int
     y0: int
     crop: np.ndarray
