@@ -214,10 +214,9 @@ def test_a_body_bending_from_the_snout_is_a_whole_body_wave():
         assert smooth_bending_point(beat_envelope(*beat_phasors(noisy, t, [(0, len(t), 3.0)])), arc).fraction <= 0.03
 
 
-def test_a_tail_that_only_narrows_ends_where_its_shade_falls_fastest():
-    """A bar 6 or 2 px wide ending at x = 40 px, blurred: no fin, the tip followed along the
-    midline to the blurred end's middle, not to where the blur has fallen to 30 % (the
-    core's outline, 40.6 px) nor back from the end the midline stopped short of."""
+def test_a_tail_that_only_narrows_keeps_its_midlines_end():
+    """A bar 6 or 2 px wide ending at x = 40 px, blurred: no peduncle with a fin behind
+    it, so the midline keeps its end (on the core's outline, as a robot's or a larva's)."""
     x = np.arange(60.0)
     profile = 0.5 * (1 - np.vectorize(math.erf)((x - 40.0) / (1.2 * math.sqrt(2))))
     kernel = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)
@@ -227,10 +226,9 @@ def test_a_tail_that_only_narrows_ends_where_its_shade_falls_fastest():
         shade = np.outer(np.convolve(across, kernel / kernel.sum(), "same"), profile)
         shade = np.clip(255 * shade / shade.max(), 0, 255).astype(np.uint8)
         blob = Blob(0, 0, (shade > 0).astype(np.uint8), (shade > 0.3 * 255).astype(np.uint8), shade)
-        for end in (40.63, 37.0):
-            line = Midline(np.column_stack([np.linspace(10.0, end, 21), np.full(21, 10.0)]), np.full(21, 6.0))
-            found = tail_tip(line, blob)
-            assert found.points[-1] == pytest.approx([40.0, 10.0], abs=0.2) and found.fin_root is None
+        line = Midline(np.column_stack([np.linspace(10.0, 40.63, 21), np.full(21, 10.0)]), np.full(21, 6.0))
+        found = tail_tip(line, blob)
+        assert np.array_equal(found.points, line.points) and found.fin_root is None
 
 
 def _drawn(inside, shape: tuple[int, int] = (60, 100), sub: int = 8, blur: float = 1.0) -> Blob:

@@ -27,7 +27,8 @@ STATION_PX = 1.0    # px between the stations along the tail where its width is 
 ACROSS = 0.2        # of the length each side of the midline: a station's width is summed over this
 CHORD_PX = 2.0      # px: a station is cut square to the midline's chord from this far ahead of it
 LAG = 0.1           # of the length: a peduncle is the narrowest station from this far ahead of it
-FIN_REACH = 0.35    # of the length: the fin's pixels are looked for within this of its root
+FIN_REACH = 0.3     # of the length: the fin's root is looked for in the last this of it, its pixels within this
+FIN_WIDER = 1.25    # a fin is at least this many times as wide as its peduncle (a pointed one's: 1.6)
 RAY_STEP_PX = 0.25  # px between the shade's samples along the fin's line of symmetry
 EDGE_SEARCH_PX = 5.0    # px before the shade's first fall below half where its own level is looked for
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
@@ -166,17 +167,19 @@ def _arc(points: np.ndarray) -> np.ndarray:
 
 def _peduncle(points: np.ndarray, sample) -> tuple[float, np.ndarray, np.ndarray] | None:
     """(arc length [px], centre, unit tangent) of the fin's root, from the midline
-    `points` (crop x, y, head first): of stations STATION_PX apart over its back half that
-    are the narrowest from LAG of the length ahead of them to half that behind (a pointed
-    fin narrows again further back), the one that the widest station within FIN_REACH
-    behind it exceeds the most: the peduncle ahead of the fin, not a narrowing where the
-    midline has run on into a lobe of the fin, nor a bend's. A station's width is where the shade is over half contrast
-    (a translucent fin's too), ACROSS of the length each side, square to the midline's
-    chord from CHORD_PX ahead of it; `sample` maps (k, 2) points to the shade [0, 255].
-    The centre is the shade's across the peduncle. None if the tail only narrows to its
-    end."""
+    `points` (crop x, y, head first): of stations STATION_PX apart over its last
+    FIN_REACH (a fish's caudal fin is shorter; a robot's jointed tail behind its narrow
+    first joint, at 0.63-0.67, is no fin) that are the narrowest from LAG of the length
+    ahead of them to half that behind (a pointed fin narrows again further back), the one
+    that the widest station within FIN_REACH behind it exceeds the most: the peduncle
+    ahead of the fin, not a narrowing where the midline has run on into a lobe of the
+    fin. A station's width is where the shade is over half contrast (a translucent fin's
+    too), ACROSS of the length each side, square to the midline's chord from CHORD_PX
+    ahead of it; `sample` maps (k, 2) points to the shade [0, 255]. The centre is the
+    shade's across the peduncle. None if no station behind it is FIN_WIDER times as
+    wide: a tail that only narrows to its end, through the wiggles of its outline."""
     s = _arc(points)
-    where = np.arange(0.5 * s[-1], s[-1], STATION_PX)
+    where = np.arange((1 - FIN_REACH) * s[-1], s[-1], STATION_PX)
     if len(where) < 3:
         return None
     centres = np.column_stack([np.interp(where, s, points[:, k]) for k in (0, 1)])
@@ -191,10 +194,11 @@ def _peduncle(points: np.ndarray, sample) -> tuple[float, np.ndarray, np.ndarray
     width = np.clip(across / 127.5, 0.0, 1.0).sum(axis=1) * 0.5      # over half contrast: a translucent fin's too
     narrowest = np.array([width[k] <= width[max(0, k - lag):k + lag // 2 + 1].min() for k in range(len(width) - 1)])
     reach_behind = int(round(FIN_REACH * s[-1] / STATION_PX))
-    rise = np.array([width[k + 1:k + 1 + reach_behind].max() - width[k] for k in range(len(width) - 1)])
-    if not (narrowest & (rise > 0)).any():
+    widest = np.array([width[k + 1:k + 1 + reach_behind].max() for k in range(len(width) - 1)])
+    rise = widest - width[:-1]
+    if not (narrowest & (widest >= FIN_WIDER * width[:-1])).any():
         return None
-    k = int(np.argmax(np.where(narrowest, rise, -np.inf)))
+    k = int(np.argmax(np.where(narrowest & (widest >= FIN_WIDER * width[:-1]), rise, -np.inf)))
     near = np.where(np.abs(reach) <= 0.5 * width[k] + EDGE_SEARCH_PX, across[k], 0.0)
     centre = centres[k] + normal[k] * float(near @ reach / max(near.sum(), 1e-9))
     return float(where[k]), centre, tangent[k]
@@ -243,11 +247,11 @@ def tail_tip(line: Midline, blob: Blob) -> Midline:
     (`_fin_axis`), from the peduncle (`_peduncle`), leaves the fish (`_edge_along` on the
     shade, segment.Blob.shade): a notched fin's notch, a square or rounded fin's middle,
     a pointed fin's point; behind the peduncle the midline runs straight along that line,
-    and `fin_root` is where it starts. A tail that only narrows to its end is followed
-    along the midline's chord over its last 2 EDGE_SEARCH_PX. The skeleton's own end lies
-    in one of a notched fin's lobes, the one or the other from frame to frame, and a ray
-    along its end direction misses the notch on a bent tail: the fin's own symmetry does
-    not depend on either."""
+    and `fin_root` is where it starts. A tail that only narrows to its end (a robot's, a
+    larva's fin fold) keeps the midline's end, on the core's outline. The skeleton's own
+    end lies in one of a notched fin's lobes, the one or the other from frame to frame,
+    and a ray along its end direction misses the notch on a bent tail: the fin's own
+    symmetry depends on neither."""
     origin = np.array([blob.x0, blob.y0], dtype=float)
     points = line.points - origin
     shade = blob.shade.astype(float)
@@ -257,12 +261,9 @@ def tail_tip(line: Midline, blob: Blob) -> Midline:
     s = _arc(points)
     found = _peduncle(points, sample)
     if found is None:
-        root_arc = max(0.0, s[-1] - 2 * EDGE_SEARCH_PX)
-        root = np.array([np.interp(root_arc, s, points[:, k]) for k in (0, 1)])
-        direction = (points[-1] - root) / max(float(np.linalg.norm(points[-1] - root)), 1e-9)
-    else:
-        root_arc, root, tangent = found
-        root, direction = _fin_axis(blob, root, tangent, FIN_REACH * s[-1])
+        return line
+    root_arc, root, tangent = found
+    root, direction = _fin_axis(blob, root, tangent, FIN_REACH * s[-1])
     edge = _edge_along(sample, root, direction, 2 * (s[-1] - root_arc) + 2 * EDGE_SEARCH_PX)
     if edge is None:
         return line
