@@ -1,5 +1,5 @@
 """An independent synthetic test set for `orchestrator analyze-video` (issue 36):
-`python scripts/independent_fish.py [--set development|acceptance] [--only NAME]`.
+`python scripts/independent_fish.py [--set development|acceptance|second|third] [--only NAME]`.
 
 A second generator that shares no code and no drawing rule with orchestrator/video
 (render.py, synthetic.py): the body is an elliptical rigid hull joined to a tapering
@@ -22,10 +22,11 @@ frames; the undulation angle is the peak-to-peak over a beat of the angle from t
 bending point to the tail tip against the hull's backward axis, the mean over the
 beats at full amplitude (sampled at 4 kHz); the frequency per bout as drawn.
 
-Two draws: `development` (seed 36001), on which changes to the analyser are tried, and
-`acceptance` (seed 36002, other parameters), drawn and measured before any was tried
-and held out (docs/video.md keeps them apart); clip k of a draw has the seed 100 seed +
-k. Writes only into a temporary folder.
+Draws: `development` (seed 36001), on which changes to the analyser are tried;
+`acceptance` (seed 36002, other parameters) and `second` (36003), each drawn and measured
+before anything was tried on it, then looked at and so joined to the chosen-on set; and
+`third` (36004), held out (docs/video.md keeps them apart). Clip k of a draw has the seed
+100 seed + k. Writes only into a temporary folder.
 """
 from __future__ import annotations
 
@@ -41,9 +42,11 @@ import cv2
 import numpy as np
 
 FIN = 0.16            # the caudal fin's share of the length
+FINS = ("lunate", "emarginate", "square", "pointed")
 TRUTH_RATE = 4000.0   # samples a second of the truth [1/s]
 EXPOSURE = 0.5        # of a frame period: the shutter is open this long (motion blur)
 SUBFRAMES = 4         # exposures averaged over it
+FINE = 8              # points a pixel along each axis where a polygon's cover is sampled
 
 
 @dataclass(frozen=True)
@@ -199,6 +202,45 @@ def truth(fish: Fish) -> dict:
             "bending_point_fraction": float(np.mean(fractions)), "fps": fish.fps}
 
 
+def coverage(polygon: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The fraction of each pixel of a (rows, cols) image inside `polygon` ((k, 2) image x,
+    y [px], pixel centres at integers): filled at FINE x FINE points a pixel in its
+    bounding box and averaged. OpenCV's anti-aliased fill grows a shape by 0.7 px all
+    round (a 30 px square covers 31.4), which put every drawn outline, the tail tip with
+    it, that far outside the geometry the truth is taken from."""
+    h, w = shape
+    x0, y0 = (max(0, int(np.floor(polygon[:, k].min())) - 1) for k in (0, 1))
+    x1, y1 = min(w, int(np.ceil(polygon[:, 0].max())) + 2), min(h, int(np.ceil(polygon[:, 1].max())) + 2)
+    out = np.zeros(shape, np.float32)
+    if x1 <= x0 or y1 <= y0:
+        return out
+    fine = np.zeros(((y1 - y0) * FINE, (x1 - x0) * FINE), np.uint8)
+    points = (polygon - [x0, y0] + 0.5) * FINE - 0.5          # a fine point's centre at each integer
+    cv2.fillPoly(fine, [np.round(points * 16).astype(np.int32)], 1, cv2.LINE_8, shift=4)
+    out[y0:y1, x0:x1] = fine.reshape(y1 - y0, FINE, x1 - x0, FINE).mean(axis=(1, 3))
+    return out
+
+
+def exposures(fish: Fish) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(level, phase, position, heading) at each frame's SUBFRAMES exposures, (frames x
+    SUBFRAMES) of them in order: what `draw` draws each frame from."""
+    frames = int(round(fish.duration * fish.fps))
+    offsets = (np.arange(SUBFRAMES) + 0.5) / SUBFRAMES * EXPOSURE / fish.fps
+    times = ((np.arange(frames) / fish.fps)[:, None] + offsets[None, :]).ravel()
+    return (*amplitude(fish, times), *path(fish, times))
+
+
+def drawn_tips(fish: Fish) -> np.ndarray:
+    """(frames, 2) image x, y [px] of the tail tip (the truth's: the middle of the fin's
+    trailing edge) in each frame, the mean over its exposures."""
+    level, phase, position, heading = exposures(fish)
+    tips = []
+    for k in range(len(level)):
+        points, tangent = centre_line(fish, level[k], phase[k])
+        tips.append(to_image(body_outline(fish, points, tangent)[2][None], position[k], heading[k], fish.length)[0])
+    return np.array(tips).reshape(-1, SUBFRAMES, 2).mean(axis=1)
+
+
 def draw(fish: Fish, folder: Path) -> str:
     """Write the clip into `folder` (JPEG frames, or clip.mp4); the source to analyse."""
     rng = np.random.default_rng(fish.seed)
@@ -208,10 +250,7 @@ def draw(fish: Fish, folder: Path) -> str:
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     bottom = 150 + 10 * texture + 25 * (xx / w - 0.5)
     frames = int(round(fish.duration * fish.fps))
-    offsets = (np.arange(SUBFRAMES) + 0.5) / SUBFRAMES * EXPOSURE / fish.fps
-    times = (np.arange(frames) / fish.fps)[:, None] + offsets[None, :]
-    level, phase = amplitude(fish, times.ravel())
-    position, heading = path(fish, times.ravel())
+    level, phase, position, heading = exposures(fish)
     folder.mkdir(parents=True, exist_ok=True)
     writer = None
     if fish.codec == "mp4":
@@ -222,12 +261,9 @@ def draw(fish: Fish, folder: Path) -> str:
             k = i * SUBFRAMES + j
             points, tangent = centre_line(fish, level[k], phase[k])
             body, fin, _ = body_outline(fish, points, tangent)
-            layer_body, layer_fin = np.zeros((h, w), np.uint8), np.zeros((h, w), np.uint8)
-            for layer, polygon in ((layer_body, body), (layer_fin, fin)):
-                image = to_image(polygon, position[k], heading[k], fish.length)
-                cv2.fillPoly(layer, [np.round(image * 16).astype(np.int32)], 255, cv2.LINE_AA, shift=4)
-            body_cover, fin_cover = layer_body / 255.0, layer_fin / 255.0 * fish.fin_opacity
-            cover += np.maximum(body_cover, fin_cover).astype(np.float32) / SUBFRAMES
+            body_cover, fin_cover = (coverage(to_image(polygon, position[k], heading[k], fish.length), (h, w))
+                                     for polygon in (body, fin))
+            cover += np.maximum(body_cover, fin_cover * fish.fin_opacity) / SUBFRAMES
         t = i / fish.fps
         light = 1 + fish.drift * math.sin(2 * math.pi * t / max(fish.duration, 1.0))
         cx = w * (0.5 + 0.3 * math.sin(2 * math.pi * 0.7 * t / max(fish.duration, 1.0)))
@@ -309,7 +345,7 @@ ACCEPTANCE = _set(36002, {
 })
 
 
-def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
+def drawn_set(seed: int, count: int = 12, dealt: bool = False) -> dict[str, Fish]:
     """A draw whose every parameter comes from `seed` by rules fixed before it was run
     (issue 36, docs/video.md's second held-out draw): clip k's bending point b in the k-th
     of `count` equal strata of 35-75 % (the first at 35 %, the last at 75 %); the body from
@@ -322,10 +358,18 @@ def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
     over the whole clip, 4-8 beats a bout; head-fixed with probability 0.25, MPEG-4 with
     0.3; noise 2-5 grey levels, defocus 0.5-1.2 px, lighting drift 5-20 %, path
     curvature 0.05-0.4 rad/s, recoil yaw 1-4 deg; 640x480 px up to 60 fps, 400x300 above,
-    the path's travel at most half the frame's width. Uniform draws throughout."""
+    the path's travel at most half the frame's width. Uniform draws throughout. `dealt`
+    (the third draw) deals the fins, head-fixed clips and MPEG-4 files instead of drawing
+    each clip's: the four fins from a shuffled deck holding each equally often (three in
+    four with a trailing edge), head-fixed on a quarter of the clips and MPEG-4 on 30 %
+    (rounded), those clips a uniform choice."""
     rng = np.random.default_rng(seed)
     bends = 0.35 + 0.40 * (np.arange(count) + rng.uniform(0, 1, count)) / count
     bends[0], bends[-1] = 0.35, 0.75
+    if dealt:
+        fins = [str(f) for f in rng.permutation(np.resize(FINS, count))]
+        fixed = set(rng.choice(count, count // 4, replace=False).tolist())
+        mpeg = set(rng.choice(count, round(0.3 * count), replace=False).tolist())
     fishes = {}
     for k, bend in enumerate(bends):
         if bend < 0.45:
@@ -353,8 +397,8 @@ def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
         size = (640, 480) if fps <= 60 else (400, 300)
         fish_length = float(rng.uniform(*length))
         speed = min(float(rng.uniform(0.2, 1.5)), 0.5 * size[0] / (fish_length * duration))
-        fin = str(rng.choice(["lunate", "emarginate", "square", "pointed"]))
-        head_fixed = bool(rng.uniform() < 0.25)
+        fin = fins[k] if dealt else str(rng.choice(FINS))
+        head_fixed = k in fixed if dealt else bool(rng.uniform() < 0.25)
         fishes[f"{kind} {100 * bend:.0f} %, {fin}, {fps:g} fps, {len(bouts)} bout(s)"
                f"{', head-fixed' if head_fixed else ''}"] = Fish(
             length=fish_length, bend=float(bend), power=float(rng.uniform(*power)),
@@ -363,14 +407,18 @@ def drawn_set(seed: int, count: int = 12) -> dict[str, Fish]:
             bouts=bouts, duration=duration, head_fixed=head_fixed, speed=speed,
             curvature=float(rng.uniform(0.05, 0.4)), recoil_yaw=float(rng.uniform(1.0, 4.0)), fps=fps, size=size,
             noise=float(rng.uniform(2.0, 5.0)), defocus=float(rng.uniform(0.5, 1.2)),
-            drift=float(rng.uniform(0.05, 0.2)), codec="mp4" if rng.uniform() < 0.3 else "jpeg")
+            drift=float(rng.uniform(0.05, 0.2)),
+            codec="mp4" if (k in mpeg if dealt else rng.uniform() < 0.3) else "jpeg")
     return _set(seed, fishes)
 
 
 # The second held-out draw (issue 36): its rules and seed written down and committed before it
-# was drawn or run; nothing was chosen on it.
+# was drawn or run, nothing chosen on it when it was run; since looked at, it is chosen on.
 SECOND = drawn_set(36003)
-SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND}
+# The third held-out draw (issue 36, session 6): 16 clips by drawn_set's rules, the fins,
+# head-fixed clips and MPEG-4 files dealt; written down and committed before it was drawn or run.
+THIRD = drawn_set(36004, count=16, dealt=True)
+SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND, "third": THIRD}
 
 
 def measure(name: str, fish: Fish, work: Path) -> dict:
