@@ -91,7 +91,7 @@ def test_the_container_runs_in_the_ecos_program_as_in_fmpy(fmu_dir, tmp_path):
     script = (f'{env_lines}\ncp "${{LD_LIBRARY_PATH%%:*}}/ecos" ./ecos && chmod +x ./ecos\n'
               f'./ecos simulate --path robot.ssp --stepSize {CONTAINER_STEP} --stopTime 10 -l err\n')
     done = subprocess.run(["bash", "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                          env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)})
+                          env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "TMPDIR": str(tmp_path)})
     assert done.returncode == 0, done.stderr + done.stdout
     table = pd.read_csv(tmp_path / "robot.csv", skipinitialspace=True)
     alone = fmpy.simulate_fmu(str(fmu_dir / "FishRobot.fmu"), stop_time=10.0, step_size=CONTAINER_STEP,

@@ -98,7 +98,7 @@ def test_ecos_program_runs_the_ssp_with_the_env_lines(fmu_dir, tmp_path):
               f'./ecos simulate --path fish.ssp --stepSize {STEP} --stopTime 2 --parameterSet default -l err\n')
     done = subprocess.run(["bash", "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300,
                           env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "LD_LIBRARY_PATH": str(tmp_path),
-                               "PYTHONPATH": str(tmp_path)})
+                               "PYTHONPATH": str(tmp_path), "TMPDIR": str(tmp_path)})
     assert done.returncode == 0, done.stderr + done.stdout
     table = pd.read_csv(tmp_path / "fish.csv", skipinitialspace=True)
     table.columns = [c.split("[")[0].replace("::", ".", 1) for c in table.columns]
