@@ -3,7 +3,6 @@ from __future__ import annotations
 
 
 from robofish.body import BODY_LOADS, body_advance
-from robofish.integrators import substeps
 from robofish_fmi import FishFmu
 from robofish_interface import BODY, body_outputs
 
@@ -32,6 +31,6 @@ class FishBody(FishFmu):
 
     def advance(self, current_time, step_size):
         self.fill(INPUTS, self.inputs)
-        body_advance(self.state, self.loads, step_size, substeps(step_size, self.max_substep), self.model.constants,
+        body_advance(self.state, self.loads, step_size, self.substeps(step_size), self.model.constants,
                      self.outputs)
         self.publish(self.outputs)

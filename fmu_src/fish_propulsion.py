@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 
-from robofish.integrators import substeps
 from robofish.propulsor import PROPULSION_COMMANDS, propulsion_advance
 from robofish_fmi import FishFmu
 from robofish_interface import PROPULSION, propulsion_outputs
@@ -39,7 +38,8 @@ class FishPropulsion(FishFmu):
         self.check_inputs()
         self.fill(INPUTS, self.inputs)
         propulsion_advance(self.state, self.commands, self.previous_nu_r, self.previous_step, step_size,
-                           substeps(step_size, self.max_substep), self.model.shape.scale_for(self.undulation_angle),
+                           self.substeps(step_size), self.model.shape.scale_for(self.undulation_angle),
                            self.model.constants, self.outputs)
-        self.previous_nu_r, self.previous_step = self.inputs[-len(RELATIVE):].copy(), step_size
+        self.previous_nu_r[:] = self.inputs[-len(RELATIVE):]       # in place: no new array a step
+        self.previous_step = step_size
         self.publish(self.outputs)

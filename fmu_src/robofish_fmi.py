@@ -37,6 +37,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+from robofish.integrators import substeps
 from robofish.kernels import record_view
 from robofish_interface import Component, Variable
 from robofish_reals import RealTable, Slot
@@ -85,6 +86,8 @@ class FishFmu(Fmi2Slave):
         self.input_checks = tuple((vr, *var.closed_range(), var) for vr, var in enumerate(self.declared)
                                   if var.causality == "input" and (var.min is not None or var.max is not None))
         self.vr_of = {var.name: vr for vr, var in enumerate(self.declared)}
+        self.output_view: np.ndarray | None = None    # `output_array`'s view, if it gave one
+        self.substeps_of: dict[float, int] = {}       # `substeps`, by step size
         self.slots_of: dict[tuple[str, ...], np.ndarray | slice] = {}     # `slots`, by names
         self.last_names: tuple[str, ...] | None = None
         self.last_slots: np.ndarray | slice = slice(0, 0)
@@ -127,17 +130,27 @@ class FishFmu(Fmi2Slave):
         """The current values of the Real variables `names` into the array `out`."""
         out[:] = self.table.values[self.slots(names)]
 
+    def substeps(self, step_size: float) -> int:
+        """RK4 sub-steps of at most the parameter max_substep in a step of `step_size` [s]
+        (robofish.integrators.substeps), kept by step size: the parameter is fixed."""
+        found = self.substeps_of.get(step_size)
+        if found is None:
+            found = self.substeps_of[step_size] = substeps(step_size, self.max_substep)
+        return found
+
     def output_array(self) -> np.ndarray:
         """An array of the outputs in their order, for a model to write into and `publish`:
         where they follow one another, a view of the table's own elements (what the model
-        writes is what the guard serves)."""
-        return self.table.values[self.output_slots]
+        writes is what the guard serves, and publishing it copies nothing)."""
+        self.output_view = self.table.values[self.output_slots]
+        return self.output_view
 
     def publish(self, values: list[float] | np.ndarray) -> None:
         """Set every output, in the order of `declare`, from `values` (a list, or an array
         such as `output_array`); FloatingPointError naming the first output that is not
         finite (the outputs are set all the same, for the host to see)."""
-        self.table.values[self.output_slots] = values
+        if values is not self.output_view or values.base is not self.table.values:      # not already there
+            self.table.values[self.output_slots] = values
         listed = values.tolist() if isinstance(values, np.ndarray) else values
         if not math.isfinite(sum(listed)):      # a NaN or an infinity makes the sum so (an overflow too)
             name = next((n for n, v in zip(self.output_names, listed) if not math.isfinite(v)), None)
