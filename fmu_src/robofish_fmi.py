@@ -86,7 +86,7 @@ class FishFmu(Fmi2Slave):
         self.input_checks = tuple((vr, *var.closed_range(), var) for vr, var in enumerate(self.declared)
                                   if var.causality == "input" and (var.min is not None or var.max is not None))
         self.vr_of = {var.name: vr for vr, var in enumerate(self.declared)}
-        self.output_view: np.ndarray | None = None    # `output_array`'s view, if it gave one
+        self.output_view: np.ndarray | None = None    # `output_array`'s view of the table, if it gave one
         self.substeps_of: dict[float, int] = {}       # `substeps`, by step size
         self.slots_of: dict[tuple[str, ...], np.ndarray | slice] = {}     # `slots`, by names
         self.last_names: tuple[str, ...] | None = None
@@ -142,14 +142,16 @@ class FishFmu(Fmi2Slave):
         """An array of the outputs in their order, for a model to write into and `publish`:
         where they follow one another, a view of the table's own elements (what the model
         writes is what the guard serves, and publishing it copies nothing)."""
-        self.output_view = self.table.values[self.output_slots]
-        return self.output_view
+        outputs = self.table.values[self.output_slots]
+        if isinstance(self.output_slots, slice):
+            self.output_view = outputs
+        return outputs
 
     def publish(self, values: list[float] | np.ndarray) -> None:
         """Set every output, in the order of `declare`, from `values` (a list, or an array
         such as `output_array`); FloatingPointError naming the first output that is not
         finite (the outputs are set all the same, for the host to see)."""
-        if values is not self.output_view or values.base is not self.table.values:      # not already there
+        if values is not self.output_view:      # else the model wrote them there
             self.table.values[self.output_slots] = values
         listed = values.tolist() if isinstance(values, np.ndarray) else values
         if not math.isfinite(sum(listed)):      # a NaN or an infinity makes the sum so (an overflow too)
