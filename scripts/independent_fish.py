@@ -1,5 +1,5 @@
 """An independent synthetic test set for `orchestrator analyze-video` (issue 36):
-`python scripts/independent_fish.py [--set development|acceptance|second|third] [--only NAME]`.
+`python scripts/independent_fish.py [--set development|acceptance|second|third|fourth] [--only NAME]`.
 
 A second generator that shares no code and no drawing rule with orchestrator/video
 (render.py, synthetic.py): the body is an elliptical rigid hull joined to a tapering
@@ -24,9 +24,9 @@ beats at full amplitude (sampled at 4 kHz); the frequency per bout as drawn.
 
 Draws: `development` (seed 36001), on which changes to the analyser are tried;
 `acceptance` (seed 36002, other parameters) and `second` (36003), each drawn and measured
-before anything was tried on it, then looked at and so joined to the chosen-on set; and
-`third` (36004), held out (docs/video.md keeps them apart). Clip k of a draw has the seed
-100 seed + k. Writes only into a temporary folder.
+before anything was tried on it, then looked at and so joined to the chosen-on set, as
+was `third` (36004), held out and looked at since; and `fourth` (36005), held out
+(docs/video.md keeps them apart). Clip k of a draw has the seed 100 seed + k. Writes only into a temporary folder.
 """
 from __future__ import annotations
 
@@ -418,7 +418,10 @@ SECOND = drawn_set(36003)
 # The third held-out draw (issue 36, session 6): 16 clips by drawn_set's rules, the fins,
 # head-fixed clips and MPEG-4 files dealt; written down and committed before it was drawn or run.
 THIRD = drawn_set(36004, count=16, dealt=True)
-SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND, "third": THIRD}
+# The fourth held-out draw (issue 36, session 7): 16 more clips by the third's rules, another seed;
+# written down and committed before it was drawn or run, after the third had been looked at.
+FOURTH = drawn_set(36005, count=16, dealt=True)
+SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND, "third": THIRD, "fourth": FOURTH}
 
 
 def measure(name: str, fish: Fish, work: Path) -> dict:
