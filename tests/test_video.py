@@ -16,6 +16,7 @@ from orchestrator.video import MIN_LENGTH_PX
 from orchestrator.video.analyze import Settings, analyze
 from orchestrator.video.kinematics import despike, peak_to_peak, spectral_frequency
 from orchestrator.video.render import Look, render_video
+from orchestrator.video.segment import fish_mask
 
 pytestmark = pytest.mark.slow
 
@@ -194,6 +195,18 @@ def test_signal_helpers_against_analytic_cases():
     spiky = signal.copy()
     spiky[50] += 10.0
     assert np.abs(despike(spiky) - signal).max() < 1.0 and np.array_equal(despike(signal), signal)
+
+
+def test_the_fish_is_the_blob_that_differs_most_not_the_largest():
+    # a broad faint difference (a vignette's darkened corner: 1200 px at 13 % of the grey) beside a
+    # slender fish (about 880 px at 30 %): the fish outweighs it though it covers less
+    frame = np.full((200, 300), 200.0, dtype=np.float32)
+    frame[160:, :40] *= 0.87
+    cv2.ellipse(frame, (150, 90), (40, 7), 20.0, 0, 360, 140.0, thickness=-1)
+    blob = fish_mask(frame.astype(np.uint8), np.ones((200, 300), dtype=np.float32))
+    h, w = blob.crop.shape
+    assert blob.x0 < 150 < blob.x0 + w and blob.y0 < 90 < blob.y0 + h
+    assert 700 < blob.crop.sum() < 1200
 
 
 def _frames_of(video):

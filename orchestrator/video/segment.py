@@ -14,9 +14,11 @@ wider than a fish, hysteresis thresholds at 2 and 5 robust standard deviations) 
 paints the bottom back in from around it (Telea's inpainting). Foreground:
 |frame - background| (both normalised), smoothed, above a threshold set from the image
 noise (5 robust standard deviations, at least 5 % of the median grey), closed
-morphologically, holes filled; the fish is the largest connected component (no
-opening: it would cut the thin caudal fin, and the largest component already drops the
-noise specks). After the first detection only a box around the last one is searched
+morphologically, holes filled; the fish is the connected component that differs most
+from the bottom, its difference summed over its pixels (no opening: it would cut the
+thin caudal fin, and the choice already drops the noise specks; a faint, broad
+difference such as a vignette's darkened corner can outgrow a larva, not outweigh it).
+After the first detection only a box around the last one is searched
 (`Finder`), the whole frame again when the fish is lost or touches the box's edge.
 That mask reaches out into the blurred edge, 1-1.5 px beyond the fish: it fills the V of a
 forked fin and merges a turned lobe with the body. The midline is found on the fish's
@@ -262,7 +264,7 @@ def fish_mask(frame: np.ndarray, background: np.ndarray,
     count, labels, stats, _ = cv2.connectedComponentsWithStats(foreground, connectivity=8)
     if count < 2:
         return None
-    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    largest = 1 + int(np.argmax(np.bincount(labels.ravel(), weights=diff.ravel(), minlength=count)[1:]))
     if stats[largest, cv2.CC_STAT_AREA] < MIN_AREA_PX:
         return None
     x, y, w, h = (int(stats[largest, k]) for k in (cv2.CC_STAT_LEFT, cv2.CC_STAT_TOP, cv2.CC_STAT_WIDTH,
