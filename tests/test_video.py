@@ -16,7 +16,7 @@ from orchestrator.video import MIN_LENGTH_PX
 from orchestrator.video.analyze import Settings, analyze
 from orchestrator.video.kinematics import despike, peak_to_peak, spectral_frequency
 from orchestrator.video.render import Look, render_video
-from orchestrator.video.segment import fish_mask
+from orchestrator.video.segment import fish_mask, repair
 
 pytestmark = pytest.mark.slow
 
@@ -208,6 +208,21 @@ def test_the_fish_is_the_blob_that_differs_most_not_the_largest():
     assert blob.x0 < 150 < blob.x0 + w and blob.y0 < 90 < blob.y0 + h
     assert 700 < blob.crop.sum() < 1200
 
+
+def test_a_still_fish_is_painted_out_but_not_the_dark_patch_of_bottom_beside_it():
+    # a head-fixed fish in the background image (normalised grey), its snout against a dark patch of a
+    # textured bottom that a low threshold joins to it: the fish goes, the bottom's patch stays as it is
+    rng = np.random.default_rng(3)
+    texture = cv2.GaussianBlur(rng.normal(size=(240, 320)).astype(np.float32), (0, 0), 6)
+    yy, xx = np.mgrid[:240, :320]
+    bottom = 1.0 + 0.08 * texture / texture.std() - 0.3 * np.exp(-((xx - 200) ** 2 + (yy - 120) ** 2) / 162.0)
+    fish = np.zeros((240, 320), np.float32)
+    cv2.ellipse(fish, (150, 120), (40, 8), 0, 0, 360, 0.6, thickness=-1)
+    still = (bottom * (1 - cv2.GaussianBlur(fish, (0, 0), 1.0))).astype(np.float32)
+    painted = repair(still, still, dark=True)      # the fish never left: the samples all alike
+    body = fish > 0.3
+    assert np.abs(painted - bottom)[body].max() < 0.2 < np.abs(still - bottom)[body].min()      # texture's sd 0.08
+    assert painted[120, 200] == pytest.approx(bottom[120, 200], abs=1e-4)
 
 def _frames_of(video):
     capture = cv2.VideoCapture(str(video))

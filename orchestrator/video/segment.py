@@ -10,8 +10,10 @@ quadratic gain (`relit`), for light that drifts unevenly over the frame. A dark 
 that covers a pixel in up to 85 % of the samples (a slow fish) is not in it. A fish
 that keeps still for longer (resting, or held by the head) is in it: `repair` finds it
 there by its local contrast (darker than the bottom's local maximum over a square
-wider than a fish, hysteresis thresholds at 2 and 5 robust standard deviations) and
-paints the bottom back in from around it (Telea's inpainting). Foreground:
+wider than a fish): its core above 5 robust standard deviations, grown into the region
+above 2 by at most EDGE_PX, its blurred edge (a dark patch of a textured bottom that the
+lower threshold joins to it stays, else it would stand out of every frame as part of the
+fish), and paints the bottom back in from around it (Telea's inpainting). Foreground:
 |frame - background| (both normalised), smoothed, above a threshold set from the image
 noise (5 robust standard deviations, at least 5 % of the median grey), closed
 morphologically, holes filled; the fish is the connected component that differs most
@@ -46,6 +48,7 @@ PERCENTILE = 85        # of the samples, for a dark fish (15 for a light one)
 MIN_AREA_PX = 40
 MIN_CONTRAST = 0.05    # of the median grey: the least difference taken for a fish
 PAD = 2                # px of margin around the fish's bounding box
+EDGE_PX = 3            # px a still fish's painted region reaches beyond its core, into the low threshold
 CORE_LEVEL = 0.3       # of the fish's contrast above the bottom: the core's outline (chosen on the fish of
 #                        scripts/video_recovery.py's first set among 0.2, 0.3 and 0.4; checked on its second)
 
@@ -140,8 +143,8 @@ def background_model(footage, roi, window_s: float = 10.0) -> Background:
         group = np.stack([image for i, image in samples if abs(i - c) <= half])
         if dark is None:
             dark = fish_is_dark(group)
-        image = np.percentile(group, PERCENTILE if dark else 100 - PERCENTILE, axis=0).astype(np.float32)
-        images.append(repair(image, dark))
+        image, seen = np.percentile(group, [PERCENTILE, 100] if dark else [100 - PERCENTILE, 0], axis=0)
+        images.append(repair(image.astype(np.float32), seen.astype(np.float32), dark))
         next_centre += 1
         while samples and next_centre < len(centres) and samples[0][0] < centres[next_centre] - half:
             samples.pop(0)
@@ -179,31 +182,56 @@ def _square(shape: tuple[int, int]) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_RECT, (size, size))
 
 
-def repair(background: np.ndarray, dark: bool) -> np.ndarray:
+def repair(background: np.ndarray, seen: np.ndarray, dark: bool) -> np.ndarray:
     """The background with a fish that kept still in it painted over by the bottom
-    around it; unchanged where nothing fish-like stands out of its surroundings."""
+    around it; unchanged where nothing fish-like stands out of its surroundings. `seen`:
+    each pixel's sample furthest from the fish's shade (the lightest, for a dark fish);
+    where it stands out of the background the fish was there only part of the time (a
+    slow fish's faint trace), so those pixels are the fish's however far from its core."""
     op = cv2.MORPH_CLOSE if dark else cv2.MORPH_OPEN
     contrast = np.abs(cv2.morphologyEx(background, op, _square(background.shape)) - background)
     contrast = cv2.GaussianBlur(contrast, (5, 5), 1.0)
-    level = _median(contrast)
-    noise = 1.4826 * _median(np.abs(contrast - level))
-    high = contrast > max(level + 5.0 * noise, 0.05)
+    high = contrast > max(_robust_level(contrast, 5.0), 0.05)
     if not high.any():
         return background
-    low = (contrast > level + 2.0 * noise).astype(np.uint8)
+    low = (contrast > _robust_level(contrast, 2.0)).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(low, connectivity=8)
     seeded = np.unique(labels[high])
     keep = [k for k in seeded if k > 0 and stats[k, cv2.CC_STAT_AREA] >= MIN_AREA_PX]
     if not keep:
         return background
-    parked = cv2.dilate(np.isin(labels, keep).astype(np.uint8), _CLOSE)
+    joined = np.isin(labels, keep)
+    core = (high & joined).astype(np.uint8)
+    left = np.abs(seen - background)
+    trace = (joined & (left > max(_robust_level(left, 5.0), MIN_CONTRAST))).astype(np.uint8)
+    parked = cv2.dilate(_grown(core, low, EDGE_PX) | trace, _CLOSE)
     scale = 10000.0                             # inpainting works on 8 or 16 bits: normalised grey x 1e4
     image = np.clip(background * scale, 0, 65535).astype(np.uint16)
     painted = cv2.inpaint(image, parked, 5, cv2.INPAINT_TELEA).astype(np.float32) / scale
     return np.where(parked > 0, painted, background).astype(np.float32)
 
 
+def _robust_level(values: np.ndarray, deviations: float) -> float:
+    """The image's typical value plus `deviations` robust standard deviations (median and
+    scaled median absolute deviation, of a sample of its pixels)."""
+    level = _median(values)
+    return level + deviations * 1.4826 * _median(np.abs(values - level))
+
+
 _CLOSE = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+
+
+def _grown(seed: np.ndarray, within: np.ndarray, steps: int) -> np.ndarray:
+    """`seed` grown by `steps` pixels, each step one pixel (8-connected) and only into
+    `within` (uint8 masks): a geodesic dilation, so that a region joined to the seed by a
+    low threshold is taken only as far as the seed's own blurred edge reaches."""
+    grown = seed
+    for _ in range(steps):
+        grown = cv2.dilate(grown, _SQUARE_3) & within
+    return grown
+
+
+_SQUARE_3 = np.ones((3, 3), np.uint8)
 
 
 def relit(image: np.ndarray, background: np.ndarray, step: int = 8) -> np.ndarray:
