@@ -1,5 +1,5 @@
 """An independent synthetic test set for `orchestrator analyze-video` (issue 36):
-`python scripts/independent_fish.py [--set development|acceptance|second|third|fourth] [--only NAME]`.
+`python scripts/independent_fish.py [--set development|acceptance|second|third|fourth|fifth] [--only NAME]`.
 
 A second generator that shares no code and no drawing rule with orchestrator/video
 (render.py, synthetic.py): the body is an elliptical rigid hull joined to a tapering
@@ -421,7 +421,11 @@ THIRD = drawn_set(36004, count=16, dealt=True)
 # The fourth held-out draw (issue 36, session 7): 16 more clips by the third's rules, another seed;
 # written down and committed before it was drawn or run, after the third had been looked at.
 FOURTH = drawn_set(36005, count=16, dealt=True)
-SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND, "third": THIRD, "fourth": FOURTH}
+# The fifth held-out draw (issue 36, session 7): by the same rules, another seed; written down and
+# committed before it was drawn or run, after the fourth had been looked at (segment.repair).
+FIFTH = drawn_set(36006, count=16, dealt=True)
+SETS = {"development": DEVELOPMENT, "acceptance": ACCEPTANCE, "second": SECOND, "third": THIRD, "fourth": FOURTH,
+        "fifth": FIFTH}
 
 
 def measure(name: str, fish: Fish, work: Path) -> dict:

@@ -14,8 +14,8 @@ from orchestrator.video.analyze import Settings, analyze, orient, track
 from orchestrator.video.frames import open_footage
 from orchestrator.video.midline import tail_tip
 from orchestrator.video.segment import fish_is_dark
-from scripts.independent_fish import (ACCEPTANCE, DEVELOPMENT, FIN, SECOND, THIRD, Fish, body_outline, centre_line,
-                                     draw, drawn_set, drawn_tips, truth)
+from scripts.independent_fish import (ACCEPTANCE, DEVELOPMENT, FIFTH, FIN, FOURTH, SECOND, THIRD, Fish, body_outline,
+                                     centre_line, draw, drawn_set, drawn_tips, truth)
 
 
 def test_a_still_tail_gives_the_bending_point_on_the_straight_body_and_no_angle():
@@ -69,6 +69,9 @@ def test_the_draws_hold_what_the_issue_asks(tmp_path):
     assert sorted(f.fin for f in third) == sorted(["lunate", "emarginate", "square", "pointed"] * 4)
     assert sum(f.head_fixed for f in third) == 4 and sum(f.codec == "mp4" for f in third) == 5
     assert {f.seed for f in third}.isdisjoint(seeds + [f.seed for f in second])
+    # the fourth and fifth: the third's rules, each clip's seed its own
+    later = [f.seed for draw_ in (FOURTH, FIFTH) for f in draw_.values()]
+    assert len(set(later)) == 32 and set(later).isdisjoint(seeds + [f.seed for f in second + third])
     video = draw(replace(fish, codec="mp4"), tmp_path / "mp4")
     capture = cv2.VideoCapture(video)
     assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
