@@ -96,7 +96,7 @@ class FishFmu(Fmi2Slave):
         self.set_initialised = False                  # and whether the FMU was initialised then
         self.get_key: list[int] | None = None         # the last get_real's value references, their slots
         self.get_slots: np.ndarray | slice = slice(0, 0)
-        self.table.claim(self.resources)
+        self.table.claim(self.resources, self.do_step, self.log_queue)
 
     def settings(self) -> dict[str, Any]:
         """The current values of the parameters and inputs by name (what the spec's `build`

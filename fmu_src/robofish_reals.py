@@ -13,10 +13,14 @@ so values, statuses and messages are the same with and without it.
 The handshake: while pythonfmu makes the Python object, the guard offers to take the
 arrays by setting `handshake_key(module)` in `sys` to True (module: the module pythonfmu
 loads the FMU's class from, named in resources/slavemodule.txt, unique per FMU);
-`RealTable.claim` answers with (address of the values, address of the kinds, count),
-which the guard reads and removes. The arrays are never replaced (only written in place),
-so the addresses stay valid for the object's life; the guard forgets them when pythonfmu
-frees or resets it. (No ctypes: a standalone FMU's runtime has no libffi.)
+`RealTable.claim` answers with (address of the values, address of the kinds, count, the
+object's do_step, its log queue), which the guard reads and removes. The arrays are never
+replaced (only written in place), so the addresses stay valid for the object's life; the
+guard forgets them when pythonfmu frees or resets it. With do_step and the log queue the
+guard steps the object itself (one Python call, not pythonfmu's three: its method looked
+up by name, its log queue read through attribute names, its C++ exception guard) and
+passes the messages logged during the step on as pythonfmu would. (No ctypes: a
+standalone FMU's runtime has no libffi.)
 """
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ import numpy as np
 # The kinds of element, as the guard's REAL_* (fmi2_guard.c): not a Real variable, a
 # fixed parameter, an input, an output.
 KINDS = {"other": 0, "parameter": 1, "input": 2, "output": 3}
-LAYOUT = 1      # the answer's layout, part of the key: a guard expecting another is not answered
+LAYOUT = 2      # the answer's layout, part of the key: a guard expecting another is not answered
 
 
 def handshake_key(module: str) -> str:
@@ -45,8 +49,9 @@ class RealTable:
         self.values = np.zeros(len(kinds))
         self.kinds = np.array([KINDS[k] for k in kinds], dtype=np.uint8)
 
-    def claim(self, resources: str) -> bool:
-        """Give the arrays to the guard offering its handshake now for the FMU whose
+    def claim(self, resources: str, step, messages: list) -> bool:
+        """Give the arrays, the FMU's `step` (do_step(t, h) -> bool) and `messages` (the list
+        its log appends to) to the guard offering its handshake now for the FMU whose
         resources folder is `resources` (True), or leave them to the Python way (False:
         no guard, or not now)."""
         try:
@@ -56,7 +61,7 @@ class RealTable:
         key = handshake_key(module)
         if sys.__dict__.get(key) is not True:
             return False
-        setattr(sys, key, (_address(self.values), _address(self.kinds), len(self.values)))
+        setattr(sys, key, (_address(self.values), _address(self.kinds), len(self.values), step, messages))
         return True
 
 

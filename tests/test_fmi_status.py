@@ -14,6 +14,8 @@ import pytest
 
 from fmi_host import DISCARD, ERROR, OK, Host
 
+LAST_SUCCESSFUL_TIME, TERMINATED = 2, 3          # fmi2StatusKind
+
 @pytest.fixture
 def host(fmu_dir):
     made = []
@@ -124,6 +126,46 @@ def test_the_status_returned_is_the_status_logged(host):
     assert propulsion.status("doStep", 0.0, 0.01) == ERROR
     assert propulsion.last()[:2] == (ERROR, "logStatusError")
     assert "input frequency must be >= 0 Hz, got -1.0" in propulsion.last()[2]
+
+
+def test_the_last_successful_time_and_terminated_are_pythonfmus(host):
+    """fmi2GetRealStatus(fmi2LastSuccessfulTime) and fmi2GetBooleanStatus(fmi2Terminated) as
+    pythonfmu keeps them, the guard stepping the model itself: NaN before a step, the end of
+    the last step taken, its start after a discard, and terminated from a discard on."""
+    body = host()
+    assert body.initialise() == OK
+    assert math.isnan(body.slave.getRealStatus(LAST_SUCCESSFUL_TIME))
+    assert body.status("doStep", 0.0, 0.01) == OK and body.status("doStep", 0.01, 0.01) == OK
+    assert body.slave.getRealStatus(LAST_SUCCESSFUL_TIME) == 0.02 and not body.slave.getBooleanStatus(TERMINATED)
+    blown = host()
+    assert blown.initialise(u_0=1e100) == OK
+    assert blown.status("doStep", 0.5, 0.01) == DISCARD
+    assert blown.slave.getRealStatus(LAST_SUCCESSFUL_TIME) == 0.5 and blown.slave.getBooleanStatus(TERMINATED)
+
+
+def test_a_bug_in_a_step_is_fatal_naming_the_exception_and_the_instance_is_freed(fmu_dir):
+    code = textwrap.dedent(f"""
+        import gc, sys; sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
+        from pathlib import Path
+        from pythonfmu import Fmi2Slave
+        from fmi_host import Host, ERROR, FATAL
+        from orchestrator.process import exit_without_finalizers
+        body = Host(Path({str(fmu_dir)!r}), "FishBody")
+        body.initialise()
+        model = next(o for o in gc.get_objects() if isinstance(o, Fmi2Slave) and o.instance_name == "fishbody")
+        def broken(t, h):
+            raise RuntimeError("a bug")
+        model.advance = broken
+        assert body.status("doStep", 0.0, 0.01) == FATAL
+        assert body.last()[:2] == (FATAL, "logStatusFatal") and body.last()[2] == (
+            "fishbody: fmi2DoStep: the model raised RuntimeError: a bug"), body.last()
+        assert body.status("doStep", 0.0, 0.01) == ERROR
+        body.free()
+        print("freed")
+        exit_without_finalizers(0)
+        """)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip() == "freed", done.stderr[-2000:]
 
 
 def test_a_state_restored_after_an_error_resumes_stepping(host):

@@ -24,6 +24,13 @@
  *   makes it; fmi2GetReal of Real variables and fmi2SetReal of inputs (of parameters
  *   before initialisation) then copy values in C, and only the rest (a message to give,
  *   another type) goes through pythonfmu: a step costs one Python call, not three;
+ * - the step itself: with the arrays the object gives its do_step and its log queue, and
+ *   fmi2DoStep calls it directly (`step_directly`: what pythonfmu's doStep does, without
+ *   its method looked up by name and its log queue's attributes by built names): True
+ *   is fmi2OK, False fmi2Discard, an exception fmi2Fatal with its text, the messages
+ *   logged during the step passed on as pythonfmu's; the guard then answers
+ *   fmi2GetRealStatus(fmi2LastSuccessfulTime) and fmi2GetBooleanStatus(fmi2Terminated)
+ *   as pythonfmu's would (it keeps both for every step, whichever way it went);
  * - FMU states carry the state-machine phase they were taken in, serialized as one
  *   leading byte before pythonfmu's bytes;
  * - pythonfmu's slips in memory (pythonfmu 0.7.0, PySlaveInstance.cpp) are made good:
@@ -49,6 +56,7 @@
 #include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -94,11 +102,17 @@ typedef struct {
     unsigned long long count;
 } Reals;
 enum { REAL_OTHER = 0, REAL_PARAMETER = 1, REAL_INPUT = 2, REAL_OUTPUT = 3 };
-#define REALS_KEY "_robofish_reals_v1_" GUARD_MODULE     /* robofish_reals.handshake_key */
+#define REALS_KEY "_robofish_reals_v2_" GUARD_MODULE     /* robofish_reals.handshake_key */
 
+typedef struct PyObject PyObject;
 typedef struct {
     void *inner;                       /* pythonfmu's component */
     Reals reals;                       /* its Real values, where the Python side gave them */
+    PyObject *step;                    /* its do_step, and the list its log appends to (owned */
+    PyObject *messages;                /* references), where the Python side gave them */
+    double last_time;                  /* fmi2LastSuccessfulTime, as pythonfmu keeps it */
+    int wants_to_terminate;            /* fmi2Terminated: a step was discarded */
+    int inner_alive;                   /* a fatal step of the guard's own: pythonfmu freed nothing */
     int phase;
     int worst;                         /* worst status logged during the current call */
     int logging;                       /* the host turned debug logging on */
@@ -147,17 +161,18 @@ static struct {
 } inner;
 static void (*finalize_inner)(void);   /* pythonfmu's library destructor's reset of its interpreter state */
 
-/* The CPython functions (stable ABI) the guard repairs pythonfmu's references with, found
- * in the process as pythonfmu's own are; opaque objects. */
-typedef struct PyObject PyObject;
+/* The CPython functions (stable ABI) the guard repairs pythonfmu's references with and
+ * steps the Python object by, found in the process as pythonfmu's own are; opaque objects,
+ * sizes and indices Py_ssize_t (pointer-sized: 64 bits on win64, where a long has 32). */
+typedef ptrdiff_t py_ssize;
 static struct {
     int (*is_initialized)(void);
     int (*gil_ensure)(void);
     void (*gil_release)(int);
     PyObject *(*sys_object)(const char *);
     int (*set_sys_object)(const char *, PyObject *);
-    long (*tuple_size)(PyObject *);
-    PyObject *(*tuple_item)(PyObject *, long);
+    py_ssize (*tuple_size)(PyObject *);
+    PyObject *(*tuple_item)(PyObject *, py_ssize);
     void *(*address)(PyObject *);
     unsigned long long (*unsigned_number)(PyObject *);
     PyObject *(*error)(void);
@@ -168,12 +183,20 @@ static struct {
     PyObject *(*module_dict)(PyObject *);
     PyObject *(*boolean)(long);
     void (*incref)(PyObject *);
-    long (*list_size)(PyObject *);
-    PyObject *(*list_item)(PyObject *, long);
-    int (*delete_item)(PyObject *, long);
+    py_ssize (*list_size)(PyObject *);
+    PyObject *(*list_item)(PyObject *, py_ssize);
+    int (*delete_item)(PyObject *, py_ssize);
     PyObject *(*text)(const char *);
     int (*equal)(PyObject *, PyObject *, int);
     void (*decref)(PyObject *);
+    PyObject *(*call)(PyObject *, const char *, ...);
+    int (*is_true)(PyObject *);
+    PyObject *(*attribute)(PyObject *, const char *);
+    long (*long_value)(PyObject *);
+    const char *(*utf8)(PyObject *, py_ssize *);
+    PyObject *(*str)(PyObject *);
+    void (*fetch)(PyObject **, PyObject **, PyObject **);
+    int (*set_slice)(PyObject *, py_ssize, py_ssize, PyObject *);
 } py;
 #define PY_EQ 2
 static char load_error[1024];
@@ -264,6 +287,14 @@ static void load_inner(void)
     PY(text, "PyUnicode_FromString");
     PY(equal, "PyObject_RichCompareBool");
     PY(decref, "Py_DecRef");
+    PY(call, "PyObject_CallFunction");
+    PY(is_true, "PyObject_IsTrue");
+    PY(attribute, "PyObject_GetAttrString");
+    PY(long_value, "PyLong_AsLong");
+    PY(utf8, "PyUnicode_AsUTF8AndSize");
+    PY(str, "PyObject_Str");
+    PY(fetch, "PyErr_Fetch");
+    PY(set_slice, "PyList_SetSlice");
 #undef PY
     *(void **)&finalize_inner = dlsym(library, "finalizePythonInterpreter");
     if (finalize_inner && dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE))
@@ -291,10 +322,10 @@ static void repair_instantiation(const char *folder)
     }
     PyObject *path = py.sys_object("path");
     PyObject *entry = folder ? py.text(folder) : NULL;
-    long n = path && entry ? py.list_size(path) : 0;
+    py_ssize n = path && entry ? py.list_size(path) : 0;
     if (n > 0 && py.equal(py.list_item(path, 0), entry, PY_EQ) == 1) {
         py.decref(py.list_item(path, 0));
-        for (long i = 1; i < n; i++)
+        for (py_ssize i = 1; i < n; i++)
             if (py.equal(py.list_item(path, i), entry, PY_EQ) == 1) {
                 py.delete_item(path, 0);
                 break;
@@ -305,16 +336,30 @@ static void repair_instantiation(const char *folder)
     py.gil_release(gil);
 }
 
+/* The Python object's do_step and log queue let go (before pythonfmu frees or remakes it). */
+static void drop_step(Guard *g)
+{
+    if (g->step && py.is_initialized()) {
+        int gil = py.gil_ensure();
+        py.decref(g->step);
+        py.decref(g->messages);
+        py.gil_release(gil);
+    }
+    g->step = g->messages = NULL;
+}
+
 /* Around pythonfmu's making of an instance's Python object (fmi2Instantiate, fmi2Reset),
  * under `making` (one instance of this FMU made at a time, so that an answer is its
  * own): before (`asking`), the offer to take its Real values, True under REALS_KEY in
- * sys; after, the Python side's answer there, (values address, kinds address, count),
- * taken into g->reals (count 0 without one), and the key removed. */
+ * sys; after, the Python side's answer there, (values address, kinds address, count,
+ * do_step, log queue), taken into g->reals (count 0 without one) and g->step, and the
+ * key removed. */
 static pthread_mutex_t making = PTHREAD_MUTEX_INITIALIZER;
 
 static void take_reals(Guard *g, int asking)
 {
     g->reals.count = 0;
+    drop_step(g);
     if (!py.is_initialized())
         return;
     int gil = py.gil_ensure();
@@ -324,11 +369,16 @@ static void take_reals(Guard *g, int asking)
         py.decref(yes);
     } else {
         PyObject *answer = py.sys_object(REALS_KEY);
-        if (answer && py.tuple_size(answer) == 3) {
+        if (answer && py.tuple_size(answer) == 5) {
             Reals given = {py.address(py.tuple_item(answer, 0)), py.address(py.tuple_item(answer, 1)),
                            py.unsigned_number(py.tuple_item(answer, 2))};
-            if (!py.error() && given.values && given.kinds)
+            if (!py.error() && given.values && given.kinds) {
                 g->reals = given;
+                g->step = py.tuple_item(answer, 3);
+                g->messages = py.tuple_item(answer, 4);
+                py.incref(g->step);
+                py.incref(g->messages);
+            }
         }
         py.clear_error();
         py.set_sys_object(REALS_KEY, NULL);
@@ -434,7 +484,9 @@ static void complain(const Guard *g, fmi2Status status, const char *format, ...)
     va_start(args, format);
     vsnprintf(message, sizeof message, format, args);
     va_end(args);
-    tell(g, g->name, status, status == fmi2Error ? "logStatusError" : "logStatusWarning", message);
+    tell(g, g->name, status, status == fmi2Fatal   ? "logStatusFatal"
+                             : status == fmi2Error ? "logStatusError"
+                                                   : "logStatusWarning", message);
 }
 
 static const char *phase_name(int phase)
@@ -525,6 +577,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     g->mine.logger = relay;
     g->mine.componentEnvironment = g;
     g->logging = logging_on;
+    g->last_time = NAN;
     pthread_once(&loaded, load_inner);
     const char *problem = NULL;
     if (load_error[0])
@@ -562,7 +615,8 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
     Guard *g = c;
     if (!g)
         return;
-    if (g->phase != DEAD)
+    drop_step(g);
+    if (g->phase != DEAD || g->inner_alive)
         inner.free_instance(g->inner);      /* a dead pythonfmu instance has freed its Python objects */
     free_guard(g);
 }
@@ -663,6 +717,76 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
     return fmi2OK;
 }
 
+/* The text of the Python exception raised (cleared), into `text`. */
+static void exception_text(char *text, size_t size)
+{
+    PyObject *type = NULL, *value = NULL, *trace = NULL;
+    py.fetch(&type, &value, &trace);
+    PyObject *shown = value ? py.str(value) : NULL;
+    PyObject *kind = type ? py.attribute(type, "__name__") : NULL;
+    const char *message = shown ? py.utf8(shown, NULL) : NULL;
+    const char *name = kind ? py.utf8(kind, NULL) : NULL;
+    snprintf(text, size, "%s: %s", name ? name : "exception", message ? message : "");
+    py.clear_error();
+    PyObject *held[] = {shown, kind, type, value, trace};
+    for (size_t i = 0; i < sizeof held / sizeof *held; i++)
+        if (held[i])
+            py.decref(held[i]);
+}
+
+/* The messages the Python object logged (pythonfmu's LogMsg: status, category, msg),
+ * passed on as pythonfmu passes them (relay), and the queue emptied. */
+static void relay_logged(Guard *g)
+{
+    py_ssize n = py.list_size(g->messages);
+    for (py_ssize i = 0; i < n; i++) {
+        PyObject *entry = py.list_item(g->messages, i);
+        PyObject *status = py.attribute(entry, "status");
+        PyObject *category = py.attribute(entry, "category");
+        PyObject *message = py.attribute(entry, "msg");
+        long level = status ? py.long_value(status) : fmi2Error;
+        const char *category_text = category ? py.utf8(category, NULL) : NULL;
+        py.clear_error();                       /* a category None has no text: "" */
+        const char *message_text = message ? py.utf8(message, NULL) : NULL;
+        py.clear_error();
+        relay(g, g->name, (fmi2Status)level, category_text ? category_text : "", message_text ? message_text : "");
+        PyObject *held[] = {status, category, message};
+        for (size_t k = 0; k < 3; k++)
+            if (held[k])
+                py.decref(held[k]);
+    }
+    if (n > 0)
+        py.set_slice(g->messages, 0, n, NULL);
+    py.clear_error();
+}
+
+/* pythonfmu's doStep (PySlaveInstance::Step and fmi2DoStep) done here: do_step(t, h)
+ * called, True fmi2OK, False fmi2Discard, an exception fmi2Fatal naming it; the log
+ * relayed. */
+static fmi2Status step_directly(Guard *g, fmi2Real t, fmi2Real h)
+{
+    int gil = py.gil_ensure();
+    PyObject *done = py.call(g->step, "dd", t, h);
+    fmi2Status status;
+    char text[1024];
+    if (done) {
+        int ok = py.is_true(done);
+        py.decref(done);
+        py.clear_error();
+        status = ok > 0 ? fmi2OK : fmi2Discard;
+    } else {
+        exception_text(text, sizeof text);
+        status = fmi2Fatal;
+    }
+    relay_logged(g);
+    py.gil_release(gil);
+    if (status == fmi2Fatal) {
+        complain(g, fmi2Fatal, "%s: fmi2DoStep: the model raised %s", g->name, text);
+        g->inner_alive = 1;
+    }
+    return status;
+}
+
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior_state)
 {
     Guard *g = c;
@@ -672,7 +796,16 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
         g->phase = FAILED;
         return fmi2Error;
     }
-    CALL(STEPPING, "fmi2DoStep", 0, inner.do_step(g->inner, t, h, no_prior_state));
+    if (!begin(g, STEPPING, "fmi2DoStep"))
+        return fmi2Error;
+    fmi2Status status = g->step ? step_directly(g, t, h) : inner.do_step(g->inner, t, h, no_prior_state);
+    if (status == fmi2OK)                       /* as pythonfmu's fmi2DoStep keeps them */
+        g->last_time = t + h;
+    else if (status == fmi2Discard) {
+        g->last_time = t;
+        g->wants_to_terminate = 1;
+    }
+    return settle(g, status, 0);
 }
 
 
@@ -806,7 +939,24 @@ EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
         CALL(ALIVE, #function, 0, inner.field(g->inner, kind, value));                                       \
     }
 STATUS(fmi2GetStatus, get_status, fmi2Status)
-STATUS(fmi2GetRealStatus, get_real_status, fmi2Real)
 STATUS(fmi2GetIntegerStatus, get_integer_status, fmi2Integer)
-STATUS(fmi2GetBooleanStatus, get_boolean_status, fmi2Boolean)
 STATUS(fmi2GetStringStatus, get_string_status, fmi2String)
+
+/* The two statuses pythonfmu keeps of its steps, kept by the guard (fmi2DoStep); the
+ * other kinds go to pythonfmu (which refuses them). */
+enum { LAST_SUCCESSFUL_TIME = 2, TERMINATED_KIND = 3 };
+
+#define KEPT_STATUS(function, field, type, kept_kind, kept)                                                 \
+    EXPORT fmi2Status function(fmi2Component c, const fmi2StatusKind kind, type *value)                      \
+    {                                                                                                        \
+        Guard *g = c;                                                                                        \
+        if (!begin(g, ALIVE, #function))                                                                     \
+            return fmi2Error;                                                                                \
+        if (kind == kept_kind && value) {                                                                    \
+            *value = g->kept;                                                                                \
+            return fmi2OK;                                                                                   \
+        }                                                                                                    \
+        return settle(g, inner.field(g->inner, kind, value), 0);                                             \
+    }
+KEPT_STATUS(fmi2GetRealStatus, get_real_status, fmi2Real, LAST_SUCCESSFUL_TIME, last_time)
+KEPT_STATUS(fmi2GetBooleanStatus, get_boolean_status, fmi2Boolean, TERMINATED_KIND, wants_to_terminate)
