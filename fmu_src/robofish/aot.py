@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import tempfile
 import warnings
 
 from .kernels import ENTRIES, PACKAGE, RECORD_TYPES, source_tag
@@ -41,9 +42,12 @@ def ensure_compiled() -> bool:
     the compiler's last lines if compilation fails."""
     if is_current():
         return False
-    env = {**os.environ, "ROBOFISH_KERNELS": "numba"}
-    done = subprocess.run([sys.executable, "-m", f"{__package__}.aot"], cwd=PACKAGE.parent, env=env,
-                          capture_output=True, text=True)
+    # numba.pycc's probe of the compiler leaves two folders in the temporary directory a
+    # compilation (its cleanup removes a file object, not the file): the child's is ours
+    with tempfile.TemporaryDirectory(prefix="robofish_aot_") as scratch:
+        env = {**os.environ, "ROBOFISH_KERNELS": "numba", "TMPDIR": scratch}
+        done = subprocess.run([sys.executable, "-m", f"{__package__}.aot"], cwd=PACKAGE.parent, env=env,
+                              capture_output=True, text=True)
     if done.returncode != 0:
         tail = " ".join((done.stderr or done.stdout).strip().splitlines()[-3:])
         raise RuntimeError(f"ahead-of-time compilation of the kernels failed: {tail}")
