@@ -16,6 +16,7 @@ from fmi_host import DISCARD, ERROR, OK, Host
 
 LAST_SUCCESSFUL_TIME, TERMINATED = 2, 3          # fmi2StatusKind
 
+
 @pytest.fixture
 def host(fmu_dir):
     made = []
@@ -144,6 +145,8 @@ def test_the_last_successful_time_and_terminated_are_pythonfmus(host):
 
 
 def test_a_bug_in_a_step_is_fatal_naming_the_exception_and_the_instance_is_freed(fmu_dir):
+    """An exception the model does not catch (a bug) while the guard steps it: fmi2Fatal,
+    logged as fatal with the exception's type and text; fmi2FreeInstance frees it cleanly."""
     code = textwrap.dedent(f"""
         import gc, sys; sys.path.insert(0, {str(__import__('pathlib').Path(__file__).parent)!r})
         from pathlib import Path
