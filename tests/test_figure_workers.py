@@ -38,6 +38,20 @@ def test_a_job_error_in_a_worker_is_raised_as_it_is(monkeypatch):
         workers.run_jobs([os.getpid, refused, os.getpid], "jobs")
 
 
+
+def _refused_after(seconds: float, column: str):
+    time.sleep(seconds)
+    raise UserError(f"results.csv: no column '{column}'")
+
+
+def test_the_error_raised_is_the_first_job_s_in_order_not_the_first_in_time(monkeypatch):
+    # as one worker would: the second job fails after the third has (a damaged run folder names
+    # the same missing column, whichever figure's worker gets there first)
+    monkeypatch.setattr(workers, "cores", lambda: 2)
+    jobs = [lambda: _pid_after(0.05), lambda: _refused_after(0.4, "body.x"), lambda: _refused_after(0.0, "tip_y")]
+    with pytest.raises(UserError, match="no column 'body.x'"):
+        workers.run_jobs(jobs, "jobs")
+
 def test_the_drawing_process_answers_a_folder_that_is_no_run_with_the_users_error(tmp_path):
     with FiguresAhead() as drawing:
         with pytest.raises(UserError, match="results.csv: no such results file"):

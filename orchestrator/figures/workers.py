@@ -61,8 +61,10 @@ def _run(index: int) -> Path:
 
 def run_jobs(jobs: list[Callable[[], Path]], what: str, progress: bool = False) -> list[Path]:
     """Each job's result, in the order of `jobs`, the jobs run in up to `cores()` forked
-    workers. A job's exception is raised here (a UserError as it is). With `progress`
-    and stderr a terminal, a bar counts the jobs done once they take over
+    workers. A job's exception is raised here (a UserError as it is): that of the first
+    job in order that fails, as one worker would raise it, whichever fails first in time
+    (those before a failed one finish, those after it still waiting are cancelled). With
+    `progress` and stderr a terminal, a bar counts the jobs done once they take over
     PROGRESS_AFTER_S."""
     global _JOBS
     bar = _bar(len(jobs), what) if progress else None
@@ -81,15 +83,27 @@ def run_jobs(jobs: list[Callable[[], Path]], what: str, progress: bool = False) 
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
                                  initializer=_start_worker, initargs=(os.getpid(),)) as pool:
             futures = {pool.submit(_run, k): k for k in range(len(jobs))}
+            failed: dict[int, BaseException] = {}
             try:
                 for future in as_completed(futures):
-                    results[futures[future]] = future.result()
+                    k = futures[future]
+                    if future.cancelled():
+                        continue
+                    if future.exception() is not None:
+                        failed[k] = future.exception()
+                        for later, j in futures.items():
+                            if j > min(failed):
+                                later.cancel()
+                        continue
+                    results[k] = future.result()
                     if bar is not None:
                         bar.update()
-            except BaseException:               # a job failed, or a stop: no more jobs start; those
-                for future in futures:          # running end (leaving the pool waits for them)
+            except BaseException:               # a stop: no more jobs start; those running end
+                for future in futures:          # (leaving the pool waits for them)
                     future.cancel()
                 raise
+            if failed:
+                raise failed[min(failed)]
         return results
     finally:
         _JOBS = []
