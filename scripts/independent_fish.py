@@ -25,8 +25,9 @@ beats at full amplitude (sampled at 4 kHz); the frequency per bout as drawn.
 Draws: `development` (seed 36001), on which changes to the analyser are tried;
 `acceptance` (seed 36002, other parameters) and `second` (36003), each drawn and measured
 before anything was tried on it, then looked at and so joined to the chosen-on set, as
-was `third` (36004), held out and looked at since; and `fourth` (36005), held out
-(docs/video.md keeps them apart). Clip k of a draw has the seed 100 seed + k. Writes only into a temporary folder.
+were `third` (36004) and `fourth` (36005), held out and looked at since; and `fifth`
+(36006), held out (docs/video.md keeps them apart). Clip k of a draw has the seed 100
+seed + k. Writes only into a temporary folder.
 """
 from __future__ import annotations
 

@@ -89,8 +89,9 @@ def run_jobs(jobs: list[Callable[[], Path]], what: str, progress: bool = False) 
                     k = futures[future]
                     if future.cancelled():
                         continue
-                    if future.exception() is not None:
-                        failed[k] = future.exception()
+                    error = future.exception()
+                    if error is not None:
+                        failed[k] = error
                         for later, j in futures.items():
                             if j > min(failed):
                                 later.cancel()

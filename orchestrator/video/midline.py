@@ -195,10 +195,10 @@ def _peduncle(points: np.ndarray, sample) -> tuple[float, np.ndarray, np.ndarray
     narrowest = np.array([width[k] <= width[max(0, k - lag):k + lag // 2 + 1].min() for k in range(len(width) - 1)])
     reach_behind = int(round(FIN_REACH * s[-1] / STATION_PX))
     widest = np.array([width[k + 1:k + 1 + reach_behind].max() for k in range(len(width) - 1)])
-    rise = widest - width[:-1]
-    if not (narrowest & (widest >= FIN_WIDER * width[:-1])).any():
+    roots = narrowest & (widest >= FIN_WIDER * width[:-1])
+    if not roots.any():
         return None
-    k = int(np.argmax(np.where(narrowest & (widest >= FIN_WIDER * width[:-1]), rise, -np.inf)))
+    k = int(np.argmax(np.where(roots, widest - width[:-1], -np.inf)))
     near = np.where(np.abs(reach) <= 0.5 * width[k] + EDGE_SEARCH_PX, across[k], 0.0)
     centre = centres[k] + normal[k] * float(near @ reach / max(near.sum(), 1e-9))
     return float(where[k]), centre, tangent[k]
@@ -273,7 +273,7 @@ def tail_tip(line: Midline, blob: Blob) -> Midline:
     target = np.linspace(0.0, arc[-1], len(points))
     moved = np.column_stack([np.interp(target, arc, path[:, k]) for k in (0, 1)]) + origin
     width = np.interp(target / arc[-1], s / s[-1], line.width)
-    return Midline(moved, width, None if found is None else float(arc[-2] / arc[-1]))
+    return Midline(moved, width, float(arc[-2] / arc[-1]))
 
 
 def head_first_score(line: Midline) -> float:

@@ -191,7 +191,7 @@ def repair(background: np.ndarray, seen: np.ndarray, dark: bool) -> np.ndarray:
     op = cv2.MORPH_CLOSE if dark else cv2.MORPH_OPEN
     contrast = np.abs(cv2.morphologyEx(background, op, _square(background.shape)) - background)
     contrast = cv2.GaussianBlur(contrast, (5, 5), 1.0)
-    high = contrast > max(_robust_level(contrast, 5.0), 0.05)
+    high = contrast > max(_robust_level(contrast, 5.0), MIN_CONTRAST)
     if not high.any():
         return background
     low = (contrast > _robust_level(contrast, 2.0)).astype(np.uint8)
